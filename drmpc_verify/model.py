@@ -1,0 +1,193 @@
+"""Kinematics of Sec. III: reference (1), input set (2), follower head point (3),
+tracking error (4)-(5) and its dynamics (6), (8).
+
+All functions take an array module ``xp`` (NumPy by default, or ``casadi``) so
+that the same formula serves the simulator (NumPy/SciPy), the OCP (CasADi SX)
+and the AD consistency checks.
+
+Frame convention (ambiguity A)
+------------------------------
+(4) prints ``p_rf = R(theta_f)(p_r - p_f)`` with ``R = [[c, -s], [s, c]]``.
+Differentiating (4) with that ``R`` does *not* give (6).  (6) is the
+derivative of ``p_rf = R(theta_f)^T (p_r - p_f)`` (the reference expressed in
+the follower's body frame), and then the disturbance enters as
+``-[d_v, 0]`` (not ``+R B2 d_v`` as printed).  :func:`tracking_error` uses the
+consistent convention ``"body"`` by default and offers ``"printed"``;
+:mod:`drmpc_verify.conditions` checks both by AD and reports which matches.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "FRAME_CONVENTIONS",
+    "B1",
+    "B2",
+    "follower_rhs",
+    "reference_rhs",
+    "reference_pose",
+    "rotation",
+    "tracking_error",
+    "error_rhs_eq6",
+    "error_rhs_eq8",
+    "constraint_index",
+]
+
+FRAME_CONVENTIONS = ("body", "printed")
+
+
+def _xp(xp: Any):
+    return np if xp is None else xp
+
+
+def B1(theta, rho: float, xp: Any = None):
+    """Input matrix of (3): ``[[cos, -rho sin], [sin, rho cos], [0, 1]]``."""
+    xp = _xp(xp)
+    c, s = xp.cos(theta), xp.sin(theta)
+    if xp is np:
+        return np.array([[c, -rho * s], [s, rho * c], [0.0, 1.0]])
+    return xp.vertcat(xp.horzcat(c, -rho * s), xp.horzcat(s, rho * c), xp.horzcat(0, 1))
+
+
+def B2(theta, xp: Any = None):
+    """Disturbance direction of (3): ``[cos, sin, 0]^T`` (equal to the first column of B1)."""
+    xp = _xp(xp)
+    c, s = xp.cos(theta), xp.sin(theta)
+    if xp is np:
+        return np.array([c, s, 0.0])
+    return xp.vertcat(c, s, 0)
+
+
+def follower_rhs(xi, u, dv, rho: float, xp: Any = None):
+    """Right-hand side of (3): ``B1(theta) u + B2(theta) d_v``.  With ``dv = 0`` this is (7)/(25)."""
+    xp = _xp(xp)
+    th = xi[2]
+    c, s = xp.cos(th), xp.sin(th)
+    v, w = u[0], u[1]
+    dx = (v + dv) * c - rho * w * s
+    dy = (v + dv) * s + rho * w * c
+    if xp is np:
+        return np.array([dx, dy, w])
+    return xp.vertcat(dx, dy, w)
+
+
+def reference_rhs(xi_r, vr, wr, xp: Any = None):
+    """Right-hand side of (1)."""
+    xp = _xp(xp)
+    th = xi_r[2]
+    if xp is np:
+        return np.array([vr * np.cos(th), vr * np.sin(th), wr])
+    return xp.vertcat(vr * xp.cos(th), vr * xp.sin(th), wr)
+
+
+def reference_pose(t, pose0, vr: float, wr: float) -> np.ndarray:
+    """Closed-form solution of (1) for constant ``vr``, ``wr``.
+
+    Parameters
+    ----------
+    t : float or (n,) array_like
+        Times since the initial pose.
+    pose0 : (3,) array_like
+        ``[x_r(0), y_r(0), theta_r(0)]``.
+
+    Returns
+    -------
+    (3,) or (n, 3) ndarray
+    """
+    t_arr = np.asarray(t, dtype=float)
+    x0, y0, th0 = (float(v) for v in pose0)
+    th = th0 + wr * t_arr
+    if abs(wr) * max(1.0, float(np.max(np.abs(t_arr))) if t_arr.size else 1.0) < 1e-12:
+        x = x0 + vr * np.cos(th0) * t_arr
+        y = y0 + vr * np.sin(th0) * t_arr
+    else:
+        # sin(th) - sin(th0) = 2 cos((th + th0)/2) sin(wr t / 2): well conditioned for small wr t.
+        half = 0.5 * wr * t_arr
+        sinc = np.where(np.abs(half) < 1e-8, 1.0 - half**2 / 6.0,
+                        np.sin(half) / np.where(half == 0, 1.0, half))
+        mid = th0 + half
+        x = x0 + vr * t_arr * np.cos(mid) * sinc
+        y = y0 + vr * t_arr * np.sin(mid) * sinc
+    out = np.stack([x, y, th], axis=-1)
+    return out
+
+
+def rotation(theta, convention: str = "body", xp: Any = None):
+    """Rotation used in (4).
+
+    ``"printed"``: ``R = [[c, -s], [s, c]]`` as in the paper;
+    ``"body"``: its transpose ``[[c, s], [-s, c]]``, the convention under which (6) holds.
+    """
+    xp = _xp(xp)
+    c, s = xp.cos(theta), xp.sin(theta)
+    sg = 1.0 if convention == "body" else -1.0
+    if xp is np:
+        return np.array([[c, sg * s], [-sg * s, c]])
+    return xp.vertcat(xp.horzcat(c, sg * s), xp.horzcat(-sg * s, c))
+
+
+def tracking_error(xi_f, xi_r, convention: str = "body", xp: Any = None):
+    """Tracking error (4)-(5): ``(p_rf, theta_rf)``.
+
+    Works row-wise on ``(n, 3)`` NumPy arrays too.
+    """
+    xp = _xp(xp)
+    if xp is np:
+        xi_f = np.asarray(xi_f, dtype=float)
+        xi_r = np.asarray(xi_r, dtype=float)
+        if xi_f.ndim == 2:
+            th = xi_f[:, 2]
+            dx = xi_r[:, 0] - xi_f[:, 0]
+            dy = xi_r[:, 1] - xi_f[:, 1]
+            c, s = np.cos(th), np.sin(th)
+            sg = 1.0 if convention == "body" else -1.0
+            p = np.stack([c * dx + sg * s * dy, -sg * s * dx + c * dy], axis=1)
+            return p, xi_r[:, 2] - th
+        dp = xi_r[:2] - xi_f[:2]
+        return rotation(xi_f[2], convention) @ dp, xi_r[2] - xi_f[2]
+    dp = xi_r[0:2] - xi_f[0:2]
+    return xp.mtimes(rotation(xi_f[2], convention, xp), dp), xi_r[2] - xi_f[2]
+
+
+def error_rhs_eq6(p_rf, theta_rf, u, vr, dv, rho: float, *, disturbance_sign: float = -1.0,
+                  xp: Any = None):
+    """Right-hand side of (6), the tracking-error dynamics.
+
+    ``disturbance_sign = -1`` gives the form consistent with (4) under the
+    ``"body"`` convention (``-[d_v, 0]``); ``+1`` with the printed
+    ``R(theta_f) B2(theta_f) d_v`` is available through
+    :mod:`drmpc_verify.conditions` for the consistency check.
+    """
+    xp = _xp(xp)
+    x, y = p_rf[0], p_rf[1]
+    v, w = u[0], u[1]
+    dx = w * y - v + vr * xp.cos(theta_rf) + disturbance_sign * dv
+    dy = -w * x - rho * w + vr * xp.sin(theta_rf)
+    if xp is np:
+        return np.array([dx, dy])
+    return xp.vertcat(dx, dy)
+
+
+def error_rhs_eq8(p_rf, theta_rf, u, vr, rho: float, xp: Any = None):
+    """Nominal error dynamics (8): (6) with ``d_v = 0``."""
+    return error_rhs_eq6(p_rf, theta_rf, u, vr, 0.0, rho, xp=xp)
+
+
+def constraint_index(u, a: float, rho: float):
+    """Constraint index ``|v|/a + |w|/b`` of (2), ``b = a / rho`` (<= 1 means ``u`` in U).
+
+    Works on ``(2,)`` or ``(n, 2)`` arrays.
+    """
+    u = np.asarray(u, dtype=float)
+    b = a / rho
+    return np.abs(u[..., 0]) / a + np.abs(u[..., 1]) / b
+
+
+def wrap_angle(th: float) -> float:
+    """Wrap to ``(-pi, pi]``."""
+    w = math.remainder(th, 2 * math.pi)
+    return math.pi if w == -math.pi else w

@@ -1,0 +1,710 @@
+"""One DRMPC design: robot, reference, disturbance, weights, horizon, observer.
+
+A :class:`Scenario` is a frozen, validated value.  It is built from a plain
+nested ``dict`` (the shape of the TOML file), so every entry point (TOML, the
+CLI, Hypothesis strategies, the design API) goes through the same validation
+in :func:`Scenario.from_dict`.  Errors are :class:`~drmpc_verify.errors.ScenarioError`
+and name the field, its value, the relation expected and the paper reference.
+
+Numbers are taken as the exact binary floating-point values they parse to;
+the certificate's rigorous arithmetic starts from those values.
+
+The two presets reproduce Sec. VI of the paper *as printed*; nothing in them is
+corrected (that is the certificate's and the audit's job).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import ScenarioError
+
+__all__ = [
+    "TIGHTENINGS",
+    "LAMBDA_R_READINGS",
+    "OBSERVERS",
+    "DISTURBANCE_MODELS",
+    "Reading",
+    "Robot",
+    "Reference",
+    "Follower",
+    "HarmonicTerm",
+    "Disturbance",
+    "Weights",
+    "Terminal",
+    "Horizon",
+    "Observer",
+    "Simulation",
+    "Scenario",
+    "PRESETS",
+    "preset",
+    "preset_names",
+    "load_scenario",
+]
+
+#: Readings of ambiguity B, the tightened input set (26).
+TIGHTENINGS = ("shift", "symmetric")
+#: Readings of ambiguity C, ``lambda_r`` inside ``r`` (Problem 1).
+LAMBDA_R_READINGS = ("literal", "tightened")
+OBSERVERS = ("dob14", "dob19")
+DISTURBANCE_MODELS = ("harmonic", "bounded", "constant")
+HARMONIC_FUNCTIONS = ("sin", "cos")
+
+
+# --------------------------------------------------------------------------- helpers
+def _num(d: dict[str, Any], key: str, path: str, *, ref: str = "", positive: bool = False,
+         nonneg: bool = False, default: Any = ..., optional: bool = False) -> float | None:
+    full = f"{path}.{key}" if path else key
+    if key not in d:
+        if optional:
+            return None
+        if default is not ...:
+            return default
+        raise ScenarioError(full, "<missing>", "a finite number", ref)
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ScenarioError(full, v, "a finite number", ref)
+    v = float(v)
+    if not math.isfinite(v):
+        raise ScenarioError(full, v, "a finite number (no NaN or inf)", ref)
+    if positive and not v > 0:
+        raise ScenarioError(full, v, "> 0", ref)
+    if nonneg and not v >= 0:
+        raise ScenarioError(full, v, ">= 0", ref)
+    return v
+
+
+def _vec(d: dict[str, Any], key: str, path: str, *, n: int | None = None, ref: str = "",
+         positive: bool = False, optional: bool = False) -> tuple[float, ...] | None:
+    full = f"{path}.{key}" if path else key
+    if key not in d:
+        if optional:
+            return None
+        raise ScenarioError(full, "<missing>", f"a list of {n if n else 'some'} finite numbers", ref)
+    v = d[key]
+    if not isinstance(v, (list, tuple)):
+        raise ScenarioError(full, v, "a list of finite numbers", ref)
+    out = []
+    for i, x in enumerate(v):
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(float(x)):
+            raise ScenarioError(f"{full}[{i}]", x, "a finite number", ref)
+        if positive and not float(x) > 0:
+            raise ScenarioError(f"{full}[{i}]", x, "> 0", ref)
+        out.append(float(x))
+    if n is not None and len(out) != n:
+        raise ScenarioError(full, list(v), f"a list of exactly {n} numbers", ref)
+    return tuple(out)
+
+
+def _choice(d: dict[str, Any], key: str, path: str, allowed: tuple[str, ...], default: Any = ...,
+            ref: str = "") -> str:
+    full = f"{path}.{key}" if path else key
+    if key not in d:
+        if default is ...:
+            raise ScenarioError(full, "<missing>", f"one of {list(allowed)}", ref)
+        return default
+    v = d[key]
+    if v not in allowed:
+        raise ScenarioError(full, v, f"one of {list(allowed)}", ref)
+    return v
+
+
+def _table(d: dict[str, Any], key: str, path: str = "", *, optional: bool = False) -> dict[str, Any]:
+    full = f"{path}.{key}" if path else key
+    if key not in d:
+        if optional:
+            return {}
+        raise ScenarioError(full, "<missing>", "a table")
+    v = d[key]
+    if not isinstance(v, dict):
+        raise ScenarioError(full, v, "a table")
+    return v
+
+
+def _no_unknown(d: dict[str, Any], allowed: set[str], path: str) -> None:
+    for k in d:
+        if k not in allowed:
+            full = f"{path}.{k}" if path else k
+            raise ScenarioError(full, d[k], f"no such key (allowed here: {sorted(allowed)})")
+
+
+def _pose(d: dict[str, Any], key: str, path: str, ref: str) -> tuple[float, float, float]:
+    v = _vec(d, key, path, n=3, ref=ref)
+    assert v is not None
+    return (v[0], v[1], v[2])
+
+
+def _parse_pole(x: Any, full: str) -> complex:
+    if isinstance(x, bool):
+        raise ScenarioError(full, x, "a number or a complex string such as '-1+2j'", "Algorithm 1")
+    if isinstance(x, (int, float)):
+        z = complex(float(x), 0.0)
+    elif isinstance(x, str):
+        try:
+            z = complex(x.replace(" ", ""))
+        except ValueError:
+            raise ScenarioError(full, x, "a number or a complex string such as '-1+2j'",
+                                "Algorithm 1") from None
+    else:
+        raise ScenarioError(full, x, "a number or a complex string such as '-1+2j'", "Algorithm 1")
+    if not (math.isfinite(z.real) and math.isfinite(z.imag)):
+        raise ScenarioError(full, x, "a finite pole", "Algorithm 1")
+    return z
+
+
+def _pole_out(z: complex) -> float | str:
+    if z.imag == 0.0:
+        return z.real
+    return f"{z.real!r}{'+' if z.imag >= 0 else '-'}{abs(z.imag)!r}j"
+
+
+# --------------------------------------------------------------------------- records
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Reading:
+    """Which reading of the paper's ambiguous passages is in force.
+
+    Attributes
+    ----------
+    tightening : {"shift", "symmetric"}
+        Ambiguity B, the tightened input set (26).  ``"shift"`` is
+        ``U ⊖ {[varrho, 0]}`` read literally (a translate of U);
+        ``"symmetric"`` is ``(|v| + varrho)/a + |w|/b <= 1``, the set that
+        Remark 2 needs.
+    lambda_r : {"literal", "tightened"}
+        Ambiguity C: ``lambda_r = sqrt(2) max|vr| / a`` as printed
+        (``"literal"``) or with ``a - varrho`` in place of ``a``
+        (``"tightened"``, Lemma 1 applied to the tightened set).
+    """
+
+    tightening: str = "shift"
+    lambda_r: str = "literal"
+
+    def to_dict(self) -> dict[str, str]:
+        return {"tightening": self.tightening, "lambda_r": self.lambda_r}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Robot:
+    """Input-set limits of (2): ``|v|/a + |w|/b <= 1`` with ``b = a / rho``."""
+
+    a: float
+    rho: float
+
+    @property
+    def b(self) -> float:
+        return self.a / self.rho
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Reference:
+    """Reference unicycle (1) with constant inputs ``vr``, ``wr``."""
+
+    vr: float
+    wr: float
+    pose0: tuple[float, float, float]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Follower:
+    """Initial pose of the follower's head point (3)."""
+
+    pose0: tuple[float, float, float]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class HarmonicTerm:
+    """One term ``amplitude * fn(frequency * t + phase)``, ``fn`` in {sin, cos}, as in (33)."""
+
+    amplitude: float
+    frequency: float
+    phase: float = 0.0
+    function: str = "sin"
+
+    def as_sine(self) -> tuple[float, float, float]:
+        """Return ``(A, c, phi)`` with the term equal to ``A sin(c t + phi)``."""
+        phi = self.phase + (math.pi / 2 if self.function == "cos" else 0.0)
+        return (self.amplitude, self.frequency, phi)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Disturbance:
+    """Disturbance ``d_v`` on the linear velocity and its declared bound ``eta`` (Assumption 1).
+
+    Attributes
+    ----------
+    model : {"harmonic", "bounded", "constant"}
+        ``harmonic``: a sum of :class:`HarmonicTerm` (as (33)); the true
+        ``sup|d_v|`` and ``sup|d_v'|`` are computable.  ``bounded``: only
+        ``eta`` (bound on ``|d_v|``) and ``rate_bound`` (bound on ``|d_v'|``)
+        are known; simulations draw a seeded, slowly varying random signal
+        inside both bounds.  ``constant``: ``d_v = value``.
+    eta : float
+        Declared bound of Assumption 1.
+    """
+
+    model: str
+    eta: float
+    terms: tuple[HarmonicTerm, ...] = ()
+    rate_bound: float | None = None
+    value: float | None = None
+    seed: int = 0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Weights:
+    """``P = diag(P)`` (input weight) and ``Q = diag(Q)`` (state weight) of (10)."""
+
+    P: tuple[float, float]
+    Q: tuple[float, float]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Terminal:
+    """Gains of the terminal controller (13)."""
+
+    k1: float
+    k2: float
+
+    @property
+    def k_min(self) -> float:
+        """``k = min(k1, k2)`` of Lemma 4."""
+        return min(self.k1, self.k2)
+
+    @property
+    def k_norm(self) -> float:
+        """``sqrt(k1^2 + k2^2)`` of ``r`` in Problem 1."""
+        return math.hypot(self.k1, self.k2)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Horizon:
+    """Prediction horizon ``T`` and sampling period ``delta``, ``N = T / delta``."""
+
+    T: float
+    delta: float
+
+    @property
+    def N(self) -> int:
+        return int(round(self.T / self.delta))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Observer:
+    """Disturbance observer: DOB (14) with gain ``L1`` or DOB (19) with exosystem (18).
+
+    For DOB (19), ``L`` (if given) is used as the observer gain; otherwise the
+    gain is placed at ``poles``.  ``printed_L`` is a gain printed in a paper,
+    carried only so that the certificate can compare it with the computed one.
+    """
+
+    kind: str
+    L1: float | None = None
+    frequencies: tuple[float, ...] = ()
+    C: tuple[float, ...] = ()
+    poles: tuple[complex, ...] = ()
+    L: tuple[float, ...] | None = None
+    printed_L: tuple[float, ...] | None = None
+
+    @property
+    def m(self) -> int:
+        return len(self.frequencies)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Simulation:
+    """Defaults for closed-loop runs of this scenario."""
+
+    duration: float = 60.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Scenario:
+    """One complete DRMPC design.  Build with :meth:`from_dict`, :func:`preset` or :func:`load_scenario`."""
+
+    name: str
+    description: str
+    robot: Robot
+    reference: Reference
+    follower: Follower
+    disturbance: Disturbance
+    weights: Weights
+    terminal: Terminal
+    horizon: Horizon
+    observer: Observer
+    varrho: float | None = None
+    eps: float | None = None
+    reading: Reading = field(default_factory=Reading)
+    simulation: Simulation = field(default_factory=Simulation)
+
+    # ----------------------------------------------------------------- construction
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Scenario:
+        """Validate a nested dict (the TOML shape) and build a scenario.
+
+        Raises
+        ------
+        ScenarioError
+            On the first field that is missing, unknown, malformed or out of range.
+        """
+        if not isinstance(data, dict):
+            raise ScenarioError("<scenario>", data, "a table")
+        _no_unknown(data, {"name", "description", "robot", "reference", "follower",
+                           "disturbance", "weights", "terminal", "horizon", "observer",
+                           "design", "reading", "simulation"}, "")
+        name = data.get("name", "scenario")
+        if not isinstance(name, str) or not name:
+            raise ScenarioError("name", name, "a non-empty string")
+        description = data.get("description", "")
+        if not isinstance(description, str):
+            raise ScenarioError("description", description, "a string")
+
+        t = _table(data, "robot")
+        _no_unknown(t, {"a", "rho"}, "robot")
+        a = _num(t, "a", "robot", positive=True, ref="(2)")
+        rho = _num(t, "rho", "robot", positive=True, ref="(2), (3)")
+        robot = Robot(a=a, rho=rho)  # type: ignore[arg-type]
+
+        t = _table(data, "reference")
+        _no_unknown(t, {"vr", "wr", "pose0"}, "reference")
+        reference = Reference(vr=_num(t, "vr", "reference", ref="(1)"),  # type: ignore[arg-type]
+                              wr=_num(t, "wr", "reference", ref="(1)"),  # type: ignore[arg-type]
+                              pose0=_pose(t, "pose0", "reference", "(1)"))
+
+        t = _table(data, "follower")
+        _no_unknown(t, {"pose0"}, "follower")
+        follower = Follower(pose0=_pose(t, "pose0", "follower", "(3)"))
+
+        disturbance = _parse_disturbance(_table(data, "disturbance"))
+
+        t = _table(data, "weights")
+        _no_unknown(t, {"P", "Q"}, "weights")
+        P = _vec(t, "P", "weights", n=2, positive=True, ref="(10)")
+        Q = _vec(t, "Q", "weights", n=2, positive=True, ref="(10)")
+        weights = Weights(P=P, Q=Q)  # type: ignore[arg-type]
+
+        t = _table(data, "terminal")
+        _no_unknown(t, {"k1", "k2"}, "terminal")
+        terminal = Terminal(k1=_num(t, "k1", "terminal", positive=True, ref="(13)"),  # type: ignore[arg-type]
+                            k2=_num(t, "k2", "terminal", positive=True, ref="(13)"))  # type: ignore[arg-type]
+
+        t = _table(data, "horizon")
+        _no_unknown(t, {"T", "delta"}, "horizon")
+        T = _num(t, "T", "horizon", positive=True, ref="Problem 1")
+        delta = _num(t, "delta", "horizon", positive=True, ref="Problem 1")
+        assert T is not None and delta is not None
+        n = T / delta
+        if abs(n - round(n)) > 1e-9 * max(1.0, n) or round(n) < 1:
+            raise ScenarioError("horizon.T", T, f"an integer multiple of horizon.delta = {delta!r} "
+                                f"(T/delta = {n!r})", "(29), T = N delta")
+        horizon = Horizon(T=T, delta=delta)
+
+        observer = _parse_observer(_table(data, "observer"))
+
+        t = _table(data, "design", optional=True)
+        _no_unknown(t, {"varrho", "eps"}, "design")
+        varrho = _num(t, "varrho", "design", optional=True, nonneg=True, ref="(26), Lemma 3")
+        eps = _num(t, "eps", "design", optional=True, positive=True, ref="(28)")
+        if varrho is not None and not varrho < a:  # type: ignore[operator]
+            raise ScenarioError("design.varrho", varrho, f"< robot.a = {a!r} (so that a - varrho > 0)",
+                                "r in Problem 1")
+
+        t = _table(data, "reading", optional=True)
+        _no_unknown(t, {"tightening", "lambda_r"}, "reading")
+        reading = Reading(tightening=_choice(t, "tightening", "reading", TIGHTENINGS, "shift",
+                                             "(26), ambiguity B"),
+                          lambda_r=_choice(t, "lambda_r", "reading", LAMBDA_R_READINGS, "literal",
+                                           "r in Problem 1, ambiguity C"))
+
+        t = _table(data, "simulation", optional=True)
+        _no_unknown(t, {"duration"}, "simulation")
+        duration = _num(t, "duration", "simulation", positive=True, default=60.0)
+        dn = duration / delta  # type: ignore[operator]
+        if abs(dn - round(dn)) > 1e-9 * max(1.0, dn):
+            raise ScenarioError("simulation.duration", duration,
+                                f"an integer multiple of horizon.delta = {delta!r}", "Algorithm 1")
+        simulation = Simulation(duration=duration)  # type: ignore[arg-type]
+
+        return cls(name=name, description=description, robot=robot, reference=reference,
+                   follower=follower, disturbance=disturbance, weights=weights, terminal=terminal,
+                   horizon=horizon, observer=observer, varrho=varrho, eps=eps, reading=reading,
+                   simulation=simulation)
+
+    # ----------------------------------------------------------------- output
+    def to_dict(self) -> dict[str, Any]:
+        """Nested, JSON- and TOML-safe dict; ``Scenario.from_dict(s.to_dict()) == s``."""
+        d = self.disturbance
+        dist: dict[str, Any] = {"model": d.model, "eta": d.eta}
+        if d.model == "harmonic":
+            dist["terms"] = [{"amplitude": h.amplitude, "frequency": h.frequency, "phase": h.phase,
+                              "function": h.function} for h in d.terms]
+        if d.rate_bound is not None:
+            dist["rate_bound"] = d.rate_bound
+        if d.model == "constant":
+            dist["value"] = d.value
+        if d.model == "bounded":
+            dist["seed"] = d.seed
+        o = self.observer
+        obs: dict[str, Any] = {"type": o.kind}
+        if o.kind == "dob14":
+            obs["L1"] = o.L1
+        else:
+            obs["frequencies"] = list(o.frequencies)
+            obs["C"] = list(o.C)
+            if o.poles:
+                obs["poles"] = [_pole_out(z) for z in o.poles]
+            if o.L is not None:
+                obs["L"] = list(o.L)
+            if o.printed_L is not None:
+                obs["printed_L"] = list(o.printed_L)
+        out: dict[str, Any] = {
+            "name": self.name,
+            "description": self.description,
+            "robot": {"a": self.robot.a, "rho": self.robot.rho},
+            "reference": {"vr": self.reference.vr, "wr": self.reference.wr,
+                          "pose0": list(self.reference.pose0)},
+            "follower": {"pose0": list(self.follower.pose0)},
+            "disturbance": dist,
+            "weights": {"P": list(self.weights.P), "Q": list(self.weights.Q)},
+            "terminal": {"k1": self.terminal.k1, "k2": self.terminal.k2},
+            "horizon": {"T": self.horizon.T, "delta": self.horizon.delta},
+            "observer": obs,
+        }
+        design = {}
+        if self.varrho is not None:
+            design["varrho"] = self.varrho
+        if self.eps is not None:
+            design["eps"] = self.eps
+        if design:
+            out["design"] = design
+        out["reading"] = self.reading.to_dict()
+        out["simulation"] = {"duration": self.simulation.duration}
+        return out
+
+    def to_toml(self) -> str:
+        """TOML text that :func:`load_scenario` reads back to an equal scenario."""
+        import tomli_w
+
+        return tomli_w.dumps(self.to_dict())
+
+    def write_toml(self, path: str | Path) -> None:
+        """Write :meth:`to_toml` atomically (a temporary file renamed into place)."""
+        from .io import atomic_write_text
+
+        atomic_write_text(path, self.to_toml())
+
+    def digest(self) -> str:
+        """SHA-256 of the canonical JSON of :meth:`to_dict` (the certificate's input hash)."""
+        blob = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()
+
+    def replace(self, changes: dict[str, Any]) -> Scenario:
+        """Return a re-validated copy with dotted fields changed.
+
+        ``changes`` maps dotted paths to new values, e.g.
+        ``{"terminal.k1": 1.3, "design.varrho": 0.008}``; a value of ``None``
+        removes an optional field.
+        """
+        d = copy.deepcopy(self.to_dict())
+        for path, value in changes.items():
+            parts = path.split(".")
+            node = d
+            for p in parts[:-1]:
+                node = node.setdefault(p, {})
+            if value is None:
+                node.pop(parts[-1], None)
+            else:
+                node[parts[-1]] = list(value) if isinstance(value, tuple) else value
+        return Scenario.from_dict(d)
+
+    def with_reading(self, tightening: str | None = None, lambda_r: str | None = None) -> Scenario:
+        ch: dict[str, Any] = {}
+        if tightening is not None:
+            ch["reading.tightening"] = tightening
+        if lambda_r is not None:
+            ch["reading.lambda_r"] = lambda_r
+        return self.replace(ch) if ch else self
+
+
+def _parse_disturbance(t: dict[str, Any]) -> Disturbance:
+    path = "disturbance"
+    _no_unknown(t, {"model", "eta", "terms", "rate_bound", "value", "seed"}, path)
+    model = _choice(t, "model", path, DISTURBANCE_MODELS, ref="Assumption 1")
+    eta = _num(t, "eta", path, positive=True, ref="Assumption 1")
+    rate = _num(t, "rate_bound", path, optional=True, nonneg=True, ref="Proposition 1, (15)")
+    terms: list[HarmonicTerm] = []
+    value = None
+    seed = 0
+    if model == "harmonic":
+        raw = t.get("terms")
+        if not isinstance(raw, list) or not raw:
+            raise ScenarioError(f"{path}.terms", raw if raw is not None else "<missing>",
+                                "a non-empty list of harmonic terms", "(33)")
+        for i, term in enumerate(raw):
+            p = f"{path}.terms[{i}]"
+            if not isinstance(term, dict):
+                raise ScenarioError(p, term, "a table with amplitude, frequency, phase, function")
+            _no_unknown(term, {"amplitude", "frequency", "phase", "function"}, p)
+            terms.append(HarmonicTerm(
+                amplitude=_num(term, "amplitude", p, nonneg=True, ref="(33)"),  # type: ignore[arg-type]
+                frequency=_num(term, "frequency", p, nonneg=True, ref="(33)"),  # type: ignore[arg-type]
+                phase=_num(term, "phase", p, default=0.0, ref="(33)"),  # type: ignore[arg-type]
+                function=_choice(term, "function", p, HARMONIC_FUNCTIONS, "sin", "(33)")))
+        if "value" in t:
+            raise ScenarioError(f"{path}.value", t["value"], "absent for model 'harmonic'")
+    elif model == "constant":
+        value = _num(t, "value", path, ref="Assumption 1")
+        if "terms" in t:
+            raise ScenarioError(f"{path}.terms", t["terms"], "absent for model 'constant'")
+    else:  # bounded
+        if rate is None:
+            raise ScenarioError(f"{path}.rate_bound", "<missing>",
+                                "a bound >= 0 on |d_v'| (required for model 'bounded')",
+                                "Proposition 1, (15)")
+        s = t.get("seed", 0)
+        if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+            raise ScenarioError(f"{path}.seed", s, "a non-negative integer")
+        seed = s
+        if "terms" in t or "value" in t:
+            raise ScenarioError(path, sorted(k for k in ("terms", "value") if k in t),
+                                "no 'terms' or 'value' for model 'bounded'")
+    return Disturbance(model=model, eta=eta, terms=tuple(terms), rate_bound=rate,  # type: ignore[arg-type]
+                       value=value, seed=seed)
+
+
+def _parse_observer(t: dict[str, Any]) -> Observer:
+    path = "observer"
+    _no_unknown(t, {"type", "L1", "frequencies", "C", "poles", "L", "printed_L"}, path)
+    kind = _choice(t, "type", path, OBSERVERS, ref="(14), (19)")
+    if kind == "dob14":
+        extra = sorted(set(t) - {"type", "L1"})
+        if extra:
+            raise ScenarioError(f"{path}.{extra[0]}", t[extra[0]], "absent for observer type 'dob14'",
+                                "(14)")
+        L1 = _num(t, "L1", path, positive=True, ref="(16), Proposition 1")
+        return Observer(kind=kind, L1=L1)
+    if "L1" in t:
+        raise ScenarioError(f"{path}.L1", t["L1"], "absent for observer type 'dob19'", "(19)")
+    freqs = _vec(t, "frequencies", path, positive=True, ref="(18)")
+    assert freqs is not None
+    m = len(freqs)
+    if m == 0:
+        raise ScenarioError(f"{path}.frequencies", [], "at least one frequency", "(18)")
+    C = _vec(t, "C", path, n=2 * m, ref="(18)")
+    assert C is not None
+    # Detectability of (C, W) (Proposition 2).  W has all its eigenvalues on
+    # the imaginary axis, so detectable == observable: PBH at +-i c_i needs the
+    # frequencies pairwise distinct and each block's pair of C entries nonzero.
+    for i in range(m):
+        for j in range(i):
+            if freqs[i] == freqs[j]:
+                raise ScenarioError(f"{path}.frequencies", list(freqs),
+                                    "pairwise distinct frequencies ((C, W) is unobservable "
+                                    "with a scalar output otherwise)", "Proposition 2, (18)")
+        if C[2 * i] == 0.0 and C[2 * i + 1] == 0.0:
+            raise ScenarioError(f"{path}.C", list(C),
+                                f"a nonzero pair C[{2 * i}], C[{2 * i + 1}] for frequency "
+                                f"{freqs[i]!r} ((C, W) is unobservable otherwise)",
+                                "Proposition 2, (18)")
+    L = _vec(t, "L", path, n=2 * m, optional=True, ref="(22)")
+    printed = _vec(t, "printed_L", path, n=2 * m, optional=True, ref="Sec. VI")
+    poles: tuple[complex, ...] = ()
+    if "poles" in t:
+        raw = t["poles"]
+        if not isinstance(raw, list):
+            raise ScenarioError(f"{path}.poles", raw, "a list of poles", "Algorithm 1")
+        poles = tuple(_parse_pole(x, f"{path}.poles[{i}]") for i, x in enumerate(raw))
+        if len(poles) != 2 * m:
+            raise ScenarioError(f"{path}.poles", raw, f"exactly {2 * m} poles (2m, m = {m})",
+                                "Algorithm 1")
+        for i, z in enumerate(poles):
+            if not z.real < 0:
+                raise ScenarioError(f"{path}.poles[{i}]", raw[i], "real part < 0 (open left half-plane)",
+                                    "Algorithm 1, step 1")
+            for j in range(i):
+                if abs(z - poles[j]) <= 1e-9 * max(1.0, abs(z)):
+                    raise ScenarioError(f"{path}.poles[{i}]", raw[i],
+                                        f"distinct poles (equals poles[{j}]; single-output "
+                                        "placement needs distinct poles)", "Algorithm 1, step 1")
+        for i, z in enumerate(poles):
+            if z.imag != 0.0 and not any(abs(w - z.conjugate()) <= 1e-12 * max(1.0, abs(z))
+                                         for w in poles):
+                raise ScenarioError(f"{path}.poles[{i}]", raw[i],
+                                    "complex poles in conjugate pairs", "Algorithm 1")
+    if L is None and not poles:
+        raise ScenarioError(f"{path}.poles", "<missing>", "poles to place (or an explicit gain L)",
+                            "Algorithm 1, step 1")
+    return Observer(kind=kind, frequencies=freqs, C=C, poles=poles, L=L, printed_L=printed)
+
+
+# --------------------------------------------------------------------------- presets
+_PAPER_COMMON: dict[str, Any] = {
+    "robot": {"a": 0.13, "rho": 0.0267},
+    "reference": {"vr": 0.015, "wr": 0.04, "pose0": [0.0, 0.0, math.pi / 3]},
+    "follower": {"pose0": [0.2, -0.2, -math.pi / 2]},
+    "disturbance": {
+        "model": "harmonic",
+        "eta": 0.0042,
+        "terms": [
+            {"amplitude": 0.0024, "frequency": 2.5, "phase": 1.0, "function": "sin"},
+            {"amplitude": 0.0019, "frequency": 1.25, "phase": 0.0, "function": "cos"},
+        ],
+    },
+    "weights": {"P": [0.4, 0.4], "Q": [0.2, 0.2]},
+    "terminal": {"k1": 1.2, "k2": 1.2},
+    "horizon": {"T": 4.0, "delta": 0.05},
+    "simulation": {"duration": 60.0},
+}
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper-dob14": {
+        "name": "paper-dob14",
+        "description": "Sec. VI of the paper as printed, DOB (14) with L1 = 15, eps = 0.0593 "
+                       "(varrho is not printed: left free).",
+        **copy.deepcopy(_PAPER_COMMON),
+        "observer": {"type": "dob14", "L1": 15.0},
+        "design": {"eps": 0.0593},
+    },
+    "paper-dob19": {
+        "name": "paper-dob19",
+        "description": "Sec. VI of the paper as printed, DOB (19) with frequencies 2.5, 1.25, "
+                       "C = [1, 0, 0, 1], poles [-1, -2, -1.5, -3], eps = 0.0584; the printed "
+                       "gain L is carried for comparison (varrho is not printed: left free).",
+        **copy.deepcopy(_PAPER_COMMON),
+        "observer": {"type": "dob19", "frequencies": [2.5, 1.25], "C": [1.0, 0.0, 0.0, 1.0],
+                     "poles": [-1.0, -2.0, -1.5, -3.0],
+                     "printed_L": [5.2, 6.5653, 3.3807, 2.3]},
+        "design": {"eps": 0.0584},
+    },
+}
+
+
+def preset_names() -> list[str]:
+    return sorted(PRESETS)
+
+
+def preset(name: str) -> Scenario:
+    """Return a built-in preset (``"paper-dob14"`` or ``"paper-dob19"``)."""
+    if name not in PRESETS:
+        raise ScenarioError("preset", name, f"one of {preset_names()}")
+    return Scenario.from_dict(copy.deepcopy(PRESETS[name]))
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError("scenario file", str(p), f"a readable file ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError("scenario file", str(p), f"valid TOML ({exc})") from None
+    return Scenario.from_dict(data)
