@@ -1,0 +1,152 @@
+"""Lemma 1: terminal-gain intervals, terminal regions and the terminal controller (13);
+and the constants ``lambda_r``, ``r``, ``Omega_f`` of Problem 1 under each reading.
+
+Float functions here serve the OCP and the simulator; the certificate
+recomputes every condition in rigorous interval arithmetic
+(:mod:`drmpc_verify.conditions`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .errors import OptionError
+from .scenario import LAMBDA_R_READINGS, TIGHTENINGS
+
+if TYPE_CHECKING:
+    from .scenario import Reading, Scenario
+
+__all__ = [
+    "gain_interval",
+    "lambda_r",
+    "r_value",
+    "terminal_control",
+    "tightened_index",
+    "Problem1Constants",
+    "problem1_constants",
+]
+
+
+def gain_interval(p: float, q: float) -> tuple[float, float] | None:
+    """Open interval of Lemma 1 for ``k_i``: roots of ``p k^2 - k + q = 0``.
+
+    Returns ``None`` when ``p q >= 1/4`` (no admissible gain).
+
+    Notes
+    -----
+    Implements the gain condition of Lemma 1,
+    ``k in ((1 - sqrt(1 - 4pq)) / 2p, (1 + sqrt(1 - 4pq)) / 2p)``.  The lower
+    root is computed as ``2q / (1 + sqrt(1 - 4pq))`` to avoid cancellation.
+    """
+    disc = 1.0 - 4.0 * p * q
+    if not disc > 0:
+        return None
+    sq = math.sqrt(disc)
+    return (2.0 * q / (1.0 + sq), (1.0 + sq) / (2.0 * p))
+
+
+def lambda_r(a: float, vr: float, varrho: float, reading: str) -> float:
+    """``lambda_r = sqrt(2) |vr| / a`` (``"literal"``) or ``/ (a - varrho)`` (``"tightened"``).
+
+    Notes
+    -----
+    Lemma 1 defines ``lambda_r`` with ``a``; ambiguity C asks whether Problem 1's
+    ``r`` keeps it (literal) or applies Lemma 1 to the tightened set (``a - varrho``).
+    """
+    if reading not in LAMBDA_R_READINGS:
+        raise OptionError("reading.lambda_r", reading, list(LAMBDA_R_READINGS))
+    base = a if reading == "literal" else a - varrho
+    return math.sqrt(2.0) * abs(vr) / base
+
+
+def r_value(a: float, vr: float, k1: float, k2: float, varrho: float, reading: str) -> float:
+    """``r = (a - varrho)(1 - lambda_r) / sqrt(k1^2 + k2^2)`` of Problem 1 (with ``lambda_f = 1``)."""
+    return (a - varrho) * (1.0 - lambda_r(a, vr, varrho, reading)) / math.hypot(k1, k2)
+
+
+def terminal_control(p_rf, theta_rf, k1: float, k2: float, vr: float, rho: float, xp: Any = None):
+    """Terminal controller (13): ``v = k1 x + vr cos th``, ``w = (k2 y + vr sin th) / rho``.
+
+    Under (13) the nominal error dynamics (8) become ``x' = w y - k1 x``,
+    ``y' = -w x - k2 y`` (Lemma 4's proof).
+    """
+    xp = np if xp is None else xp
+    v = k1 * p_rf[0] + vr * xp.cos(theta_rf)
+    w = (k2 * p_rf[1] + vr * xp.sin(theta_rf)) / rho
+    if xp is np:
+        return np.array([v, w])
+    return xp.vertcat(v, w)
+
+
+def tightened_index(u, a: float, rho: float, varrho: float, tightening: str):
+    """Index of the tightened input set (26); ``<= 1`` means ``u`` is in the set.
+
+    ``"shift"``: ``U ⊖ {[varrho, 0]}`` read literally, ``|v + varrho|/a + |w|/b``;
+    ``"symmetric"``: ``(|v| + varrho)/a + |w|/b``.
+    """
+    if tightening not in TIGHTENINGS:
+        raise OptionError("reading.tightening", tightening, list(TIGHTENINGS))
+    u = np.asarray(u, dtype=float)
+    b = a / rho
+    if tightening == "shift":
+        return np.abs(u[..., 0] + varrho) / a + np.abs(u[..., 1]) / b
+    return (np.abs(u[..., 0]) + varrho) / a + np.abs(u[..., 1]) / b
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Problem1Constants:
+    """The numbers Problem 1 needs: ``varrho``, ``eps``, ``r``, ``lambda_r`` and the reading.
+
+    ``varrho_source`` / ``eps_source`` say whether a value came from the
+    scenario, an argument or the certificate's witness.
+    """
+
+    varrho: float
+    eps: float
+    r: float
+    lambda_r: float
+    tightening: str
+    lambda_r_reading: str
+    varrho_source: str
+    eps_source: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"varrho": self.varrho, "eps": self.eps, "r": self.r, "lambda_r": self.lambda_r,
+                "tightening": self.tightening, "lambda_r_reading": self.lambda_r_reading,
+                "varrho_source": self.varrho_source, "eps_source": self.eps_source}
+
+
+def problem1_constants(scenario: Scenario, *, varrho: float | None = None,
+                       eps: float | None = None, reading: Reading | None = None) -> Problem1Constants:
+    """Constants of Problem 1 for a scenario.
+
+    ``varrho`` / ``eps`` default to the scenario's values; when the scenario
+    leaves them free, the witness of :func:`drmpc_verify.conditions.analyse`
+    (largest smallest normalized margin) is used.
+    """
+    rd = reading if reading is not None else scenario.reading
+    vs = "argument" if varrho is not None else "scenario"
+    es = "argument" if eps is not None else "scenario"
+    if varrho is None:
+        varrho = scenario.varrho
+    if eps is None:
+        eps = scenario.eps
+    if varrho is None or eps is None:
+        from .conditions import analyse
+
+        an = analyse(scenario, reading=rd, varrho=varrho, eps=eps)
+        if varrho is None:
+            varrho, vs = an.varrho, "witness"
+        if eps is None:
+            eps, es = an.eps, "witness"
+    a, vr = scenario.robot.a, scenario.reference.vr
+    k1, k2 = scenario.terminal.k1, scenario.terminal.k2
+    return Problem1Constants(
+        varrho=float(varrho), eps=float(eps),
+        r=r_value(a, vr, k1, k2, float(varrho), rd.lambda_r),
+        lambda_r=lambda_r(a, vr, float(varrho), rd.lambda_r),
+        tightening=rd.tightening, lambda_r_reading=rd.lambda_r, varrho_source=vs, eps_source=es)
