@@ -58,22 +58,50 @@ def pbh_margin(W: np.ndarray, C: np.ndarray) -> float:
     return out
 
 
-def place_gain(W: np.ndarray, C: np.ndarray, poles: Sequence[complex]) -> np.ndarray:
-    """Observer gain ``L`` (2m,) with ``eig(W - L C) = poles`` (python-control ``place`` on the dual).
+def place_gain(W: np.ndarray, C: np.ndarray, poles: Sequence[complex], *,
+               method: str = "ackermann") -> np.ndarray:
+    """Observer gain ``L`` (2m,) with ``eig(W - L C) = poles``.
+
+    For a single output the placing gain is unique, so Ackermann's formula
+    ``L = p(W) O^{-1} e_n`` (``O`` the observability matrix, ``p`` the desired
+    characteristic polynomial) and python-control's ``place`` on the dual
+    system give the same ``L``; ``method="control"`` uses the latter (its
+    import costs about a second, which the fast ``certify`` path avoids).
+    The tests check that both agree.
 
     Notes
     -----
     Implements step 1 of Algorithm 1 and (22): ``e_d' = (W - L C) e_d``.
     """
-    import control
-
     Cm = np.atleast_2d(np.asarray(C, dtype=float))
-    try:
-        K = control.place(W.T, Cm.T, list(poles))
-    except Exception as exc:  # python-control raises ValueError/ControlArgument on bad requests
-        raise ScenarioError("observer.poles", [complex(p) for p in poles],
-                            f"poles that placement accepts ({exc})", "Algorithm 1, step 1") from None
-    return np.asarray(K, dtype=float).reshape(-1)
+    plist = [complex(p) for p in poles]
+    if method == "control":
+        import control
+
+        try:
+            K = control.place(W.T, Cm.T, plist)
+        except Exception as exc:  # python-control raises ValueError/ControlArgument
+            raise ScenarioError("observer.poles", plist, f"poles that placement accepts ({exc})",
+                                "Algorithm 1, step 1") from None
+        return np.asarray(K, dtype=float).reshape(-1)
+    if method != "ackermann":
+        from .errors import OptionError
+
+        raise OptionError("placement method", method, ["ackermann", "control"])
+    n = W.shape[0]
+    if len(plist) != n:
+        raise ScenarioError("observer.poles", plist, f"exactly {n} poles", "Algorithm 1, step 1")
+    O = np.vstack([Cm @ np.linalg.matrix_power(W, i) for i in range(n)])
+    if np.linalg.matrix_rank(O) < n:
+        raise ScenarioError("observer.C", Cm.ravel().tolist(), "(C, W) observable",
+                            "Proposition 2")
+    coeffs = np.real(np.poly(plist))  # monic, highest power first
+    pW = np.zeros_like(W)
+    for c in coeffs:
+        pW = pW @ W + c * np.eye(n)
+    en = np.zeros(n)
+    en[-1] = 1.0
+    return pW @ np.linalg.solve(O, en)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

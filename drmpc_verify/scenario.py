@@ -192,10 +192,15 @@ class Reading:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Robot:
-    """Input-set limits of (2): ``|v|/a + |w|/b <= 1`` with ``b = a / rho``."""
+    """Input-set limits of (2): ``|v|/a + |w|/b <= 1`` with ``b = a / rho``.
+
+    ``printed_b`` is a value of ``b`` printed in a paper, carried only so that
+    the certificate can compare it with ``a / rho`` (the toolkit always uses ``a / rho``).
+    """
 
     a: float
     rho: float
+    printed_b: float | None = None
 
     @property
     def b(self) -> float:
@@ -366,10 +371,11 @@ class Scenario:
             raise ScenarioError("description", description, "a string")
 
         t = _table(data, "robot")
-        _no_unknown(t, {"a", "rho"}, "robot")
+        _no_unknown(t, {"a", "rho", "printed_b"}, "robot")
         a = _num(t, "a", "robot", positive=True, ref="(2)")
         rho = _num(t, "rho", "robot", positive=True, ref="(2), (3)")
-        robot = Robot(a=a, rho=rho)  # type: ignore[arg-type]
+        printed_b = _num(t, "printed_b", "robot", positive=True, optional=True, ref="Sec. VI")
+        robot = Robot(a=a, rho=rho, printed_b=printed_b)  # type: ignore[arg-type]
 
         t = _table(data, "reference")
         _no_unknown(t, {"vr", "wr", "pose0"}, "reference")
@@ -466,7 +472,9 @@ class Scenario:
         out: dict[str, Any] = {
             "name": self.name,
             "description": self.description,
-            "robot": {"a": self.robot.a, "rho": self.robot.rho},
+            "robot": {"a": self.robot.a, "rho": self.robot.rho,
+                      **({"printed_b": self.robot.printed_b}
+                         if self.robot.printed_b is not None else {})},
             "reference": {"vr": self.reference.vr, "wr": self.reference.wr,
                           "pose0": list(self.reference.pose0)},
             "follower": {"pose0": list(self.follower.pose0)},
@@ -645,7 +653,8 @@ def _parse_observer(t: dict[str, Any]) -> Observer:
 
 # --------------------------------------------------------------------------- presets
 _PAPER_COMMON: dict[str, Any] = {
-    "robot": {"a": 0.13, "rho": 0.0267},
+    # b = a / rho is derived; the paper prints b = 4.8598, carried only for comparison.
+    "robot": {"a": 0.13, "rho": 0.0267, "printed_b": 4.8598},
     "reference": {"vr": 0.015, "wr": 0.04, "pose0": [0.0, 0.0, math.pi / 3]},
     "follower": {"pose0": [0.2, -0.2, -math.pi / 2]},
     "disturbance": {

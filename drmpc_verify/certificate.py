@@ -1,0 +1,219 @@
+"""Feasibility certificates: every offline condition of one design, as JSON and Markdown.
+
+The JSON is a public contract (``schema_version`` below); scripts parse it.
+It is deterministic: the same scenario, reading and overrides give
+byte-identical output (no timestamps, no machine-dependent fields).
+
+Schema (version 1)
+------------------
+``schema_version``, ``tool`` (name, version), ``input_hash`` (SHA-256 of the
+canonical JSON of scenario, reading and overrides), ``scenario`` (full echo),
+``reading`` (``tightening``, ``lambda_r``), ``varrho`` / ``eps`` (value and
+source), ``quantities`` (name -> ``{value, lower, upper, reference, note}``),
+``conditions`` (list of ``{id, reference, statement, relation, lhs, rhs,
+margin, margin_lower, margin_upper, normalized_margin, strict, verdict,
+source, depends_on, note}``), ``checks`` (informational findings about printed
+numbers; not part of the verdict), ``feasible_varrho``,
+``feasible_varrho_paper``, ``varrho_sets``, ``witness_varrho``, ``conflicts``,
+``feasible_eps``, ``counts`` and ``verdict`` (the worst condition verdict).
+Non-finite numbers are written as the strings ``"inf"``, ``"-inf"``, ``"nan"``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from .conditions import Analysis, analyse
+from .scenario import Reading, Scenario
+
+__all__ = ["SCHEMA_VERSION", "Certificate", "certify"]
+
+SCHEMA_VERSION = "1.0"
+
+
+def _input_hash(sc: Scenario, reading: Reading, varrho: float | None, eps: float | None) -> str:
+    blob = json.dumps({"scenario": sc.to_dict(), "reading": reading.to_dict(), "varrho": varrho,
+                       "eps": eps}, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Certificate:
+    """A certificate: the :class:`~drmpc_verify.conditions.Analysis` of one design plus provenance."""
+
+    analysis: Analysis
+    input_hash: str
+
+    @property
+    def verdict(self) -> str:
+        return self.analysis.verdict
+
+    @property
+    def conditions(self):
+        return self.analysis.conditions
+
+    def condition(self, cid: str):
+        return self.analysis.condition(cid)
+
+    def to_dict(self) -> dict[str, Any]:
+        from . import __version__
+
+        an = self.analysis
+        counts = {v: sum(1 for c in an.conditions if c.verdict == v)
+                  for v in ("holds", "fails", "inconclusive")}
+        return {
+            "schema_version": SCHEMA_VERSION,
+            "tool": {"name": "drmpc_verify", "version": __version__},
+            "input_hash": self.input_hash,
+            "scenario": an.scenario.to_dict(),
+            "reading": an.reading.to_dict(),
+            "varrho": {"value": an.varrho, "source": an.varrho_source},
+            "eps": {"value": an.eps, "source": an.eps_source},
+            "quantities": {k: v.to_dict() for k, v in an.quantities.items()},
+            "conditions": [c.to_dict() for c in an.conditions],
+            "checks": [c.to_dict() for c in an.checks],
+            "feasible_varrho": an.feasible_varrho,
+            "feasible_varrho_paper": an.feasible_varrho_paper,
+            "varrho_sets": an.varrho_sets,
+            "witness_varrho": an.witness_varrho,
+            "conflicts": an.conflicts,
+            "feasible_eps": an.feasible_eps,
+            "min_normalized_margin": _f(an.min_normalized_margin),
+            "binding_conditions": an.binding_conditions(),
+            "counts": counts,
+            "verdict": an.verdict,
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+
+    def to_markdown(self) -> str:
+        return render_markdown(self.to_dict())
+
+
+def _f(x: float) -> float | str:
+    if math.isnan(x):
+        return "nan"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return x
+
+
+def certify(scenario: Scenario, *, reading: Reading | None = None, varrho: float | None = None,
+            eps: float | None = None) -> Certificate:
+    """Certify one design: evaluate every offline condition (see :func:`~drmpc_verify.conditions.analyse`).
+
+    Examples
+    --------
+    >>> from drmpc_verify import preset
+    >>> cert = certify(preset("paper-dob14"))
+    >>> cert.verdict in ("holds", "fails", "inconclusive")
+    True
+    """
+    rd = reading or scenario.reading
+    an = analyse(scenario, reading=rd, varrho=varrho, eps=eps)
+    return Certificate(analysis=an, input_hash=_input_hash(scenario, rd, varrho, eps))
+
+
+# --------------------------------------------------------------------------- markdown
+def _fmt(x: Any) -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, str):
+        return x
+    if isinstance(x, bool):
+        return str(x)
+    if isinstance(x, (int, float)):
+        if x == 0:
+            return "0"
+        ax = abs(x)
+        if 1e-3 <= ax < 1e4:
+            return f"{x:.6g}"
+        return f"{x:.4e}"
+    if isinstance(x, (list, tuple)):
+        return "[" + ", ".join(_fmt(v) for v in x) + "]"
+    return str(x)
+
+
+def _intervals(xs: list[list[float]]) -> str:
+    if not xs:
+        return "∅ (empty)"
+    return " ∪ ".join(f"[{a:.6g}, {b:.6g}]" for a, b in xs)
+
+
+_MARK = {"holds": "✅ holds", "fails": "❌ fails", "inconclusive": "❔ inconclusive"}
+
+
+def render_markdown(d: dict[str, Any]) -> str:
+    """Markdown rendering of a certificate dict (same content as the JSON)."""
+    sc = d["scenario"]
+    lines = [
+        f"# Feasibility certificate: `{sc['name']}`",
+        "",
+        f"**Verdict: {_MARK[d['verdict']]}** — {d['counts']['holds']} hold, "
+        f"{d['counts']['fails']} fail, {d['counts']['inconclusive']} inconclusive.",
+        "",
+        f"- Reading: tightening = `{d['reading']['tightening']}` (ambiguity B), "
+        f"lambda_r = `{d['reading']['lambda_r']}` (ambiguity C)",
+        f"- Observer: `{sc['observer']['type']}`; varrho = {_fmt(d['varrho']['value'])} "
+        f"({d['varrho']['source']}); eps = {_fmt(d['eps']['value'])} ({d['eps']['source']})",
+        f"- Tool {d['tool']['name']} {d['tool']['version']}, schema {d['schema_version']}, "
+        f"input hash `{d['input_hash'][:16]}…`",
+        "",
+        "Margins are guaranteed enclosures (ball arithmetic); `holds` means the whole enclosure "
+        "is on the right side of zero. *source* `proof` marks obligations the paper's proofs use "
+        "without stating them.",
+        "",
+        "## Conditions",
+        "",
+        "| id | reference | statement | lhs | rhs | margin [lower, upper] | normalized | source | verdict |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in d["conditions"]:
+        stmt = c["statement"].replace("|", "\\|")
+        lines.append(
+            f"| `{c['id']}` | {c['reference']} | {stmt} | {_fmt(c['lhs'])} | {_fmt(c['rhs'])} | "
+            f"{_fmt(c['margin'])} [{_fmt(c['margin_lower'])}, {_fmt(c['margin_upper'])}] | "
+            f"{_fmt(c['normalized_margin'])} | {c['source']} | {_MARK[c['verdict']]} |")
+    notes = [c for c in d["conditions"] if c.get("note")]
+    if notes:
+        lines += ["", "Notes:", ""]
+        for c in notes:
+            lines.append(f"- `{c['id']}`: {c['note']}")
+    lines += ["", "## The sets of varrho and eps", "",
+              f"- varrho where every varrho-dependent condition holds: "
+              f"{_intervals(d['feasible_varrho'])}",
+              f"- the same for the conditions the paper states: "
+              f"{_intervals(d['feasible_varrho_paper'])}",
+              f"- witness varrho (largest smallest normalized margin): {_fmt(d['witness_varrho'])}",
+              f"- eps where every eps-dependent condition holds at this varrho: "
+              f"{_intervals(d['feasible_eps'])}",
+              "", "| condition | its own varrho set |", "|---|---|"]
+    for k, v in d["varrho_sets"].items():
+        lines.append(f"| `{k}` | {_intervals(v)} |")
+    if d["conflicts"]:
+        lines += ["", "Conflicts (conditions whose varrho sets are disjoint):", ""]
+        for cf in d["conflicts"]:
+            gap = cf.get("gap")
+            lines.append(f"- {' vs '.join('`' + x + '`' for x in cf['conditions'])}"
+                         + (f": gap {_fmt(gap)}" if gap is not None else "")
+                         + (f" ({cf['note']})" if cf.get("note") else ""))
+    lines += ["", "## Quantities", "", "| name | value | enclosure | reference | note |",
+              "|---|---|---|---|---|"]
+    for k, q in d["quantities"].items():
+        enc = "—" if q["lower"] is None and q["upper"] is None else \
+            f"[{_fmt(q['lower'])}, {_fmt(q['upper'])}]"
+        lines.append(f"| `{k}` | {_fmt(q['value'])} | {enc} | {q['reference']} | "
+                     f"{q['note'].replace('|', '/')} |")
+    if d["checks"]:
+        lines += ["", "## Checks of printed numbers (informational, not in the verdict)", "",
+                  "| id | statement | lhs | rhs | margin | verdict | note |",
+                  "|---|---|---|---|---|---|---|"]
+        for c in d["checks"]:
+            lines.append(f"| `{c['id']}` | {c['statement']} | {_fmt(c['lhs'])} | {_fmt(c['rhs'])} | "
+                         f"{_fmt(c['margin'])} | {_MARK[c['verdict']]} | {c['note']} |")
+    return "\n".join(lines) + "\n"
