@@ -25,6 +25,8 @@ random points.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -88,6 +90,7 @@ class ConditionCheck:
     source: str
     depends_on: tuple[str, ...] = ()
     note: str = ""
+    in_objective: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -106,6 +109,7 @@ class ConditionCheck:
             "source": self.source,
             "depends_on": list(self.depends_on),
             "note": self.note,
+            "in_objective": self.in_objective,
         }
 
 
@@ -635,6 +639,7 @@ def _static_conditions(cx: _Ctx) -> list[ConditionCheck]:
                                statement="sup|d_v| <= eta (bounded model: holds by declaration)",
                                relation="sup|d_v| <= eta", lhs=cx.eta_decl, rhs=cx.eta_decl,
                                margin=arb(0), strict=False, source="paper", note=cx.S_note))
+        out[-1] = dataclasses.replace(out[-1], in_objective=False)
     # Assumption 2
     if cx.obs.kind == "dob19":
         if cx.d0norm is not None and cx.Cnorm is not None:
@@ -810,12 +815,32 @@ def _specs(cx: _Ctx) -> list[_Spec]:
     return specs
 
 
+def _norm_margin(cx: _Ctx, s: _Spec, v: Any, e: Any) -> float:
+    """Normalized margin (midpoint) of one spec, without building the record (fast path)."""
+    lhs, rhs, m = s.fn(cx, v, e)
+    if not (m.is_finite() and lhs.is_finite() and rhs.is_finite()):
+        return math.nan
+    mv = float(m.mid())
+    scale = max(abs(float(lhs.mid())), abs(float(rhs.mid())))
+    return mv / scale if scale > 0 else mv
+
+
+def _in_objective(cx: _Ctx, s: _Spec) -> bool:
+    """False for conditions whose margin is zero by construction (they cannot be improved)."""
+    if s.id == "lemma1.eq11" and cx.reading.lambda_r == "tightened":
+        return False
+    return True
+
+
 def _eval_spec(cx: _Ctx, s: _Spec, v: Any, e: Any) -> ConditionCheck:
     lhs, rhs, m = s.fn(cx, v, e)
     dep = ("varrho", "eps") if s.uses_eps else ("varrho",)
-    return _make_check(id=s.id, reference=s.reference, statement=s.statement, relation=s.relation,
-                       lhs=lhs, rhs=rhs, margin=m, strict=s.strict, source=s.source,
-                       depends_on=dep, note=s.note)
+    c = _make_check(id=s.id, reference=s.reference, statement=s.statement, relation=s.relation,
+                    lhs=lhs, rhs=rhs, margin=m, strict=s.strict, source=s.source,
+                    depends_on=dep, note=s.note)
+    if not _in_objective(cx, s):
+        c = dataclasses.replace(c, in_objective=False)
+    return c
 
 
 def _varrho_dependent(cx: _Ctx, s: _Spec) -> bool:
@@ -934,13 +959,15 @@ class Analysis:
 
     @property
     def min_normalized_margin(self) -> float:
-        vals = [c.normalized_margin for c in self.conditions if math.isfinite(c.normalized_margin)]
+        vals = [c.normalized_margin for c in self.conditions
+                if c.in_objective and math.isfinite(c.normalized_margin)]
         return min(vals) if vals else math.nan
 
     def binding_conditions(self, rtol: float = 1e-6) -> list[str]:
         m = self.min_normalized_margin
         return [c.id for c in self.conditions
-                if math.isfinite(c.normalized_margin) and c.normalized_margin <= m + rtol * max(1, abs(m))]
+                if c.in_objective and math.isfinite(c.normalized_margin)
+                and c.normalized_margin <= m + rtol * max(1, abs(m))]
 
 
 def analyse(scenario: Scenario, *, reading: Reading | None = None, varrho: float | None = None,
@@ -1000,33 +1027,32 @@ def _analyse(sc: Scenario, reading: Reading, varrho: float | None, eps: float | 
 
     def min_norm(v: float, e: float, which: Sequence[_Spec]) -> float:
         worst = math.inf
+        V, E = fl_arb(v), fl_arb(e)
         for s in which:
-            c = _eval_spec(cx, s, fl_arb(v), fl_arb(e))
-            nm = c.normalized_margin
-            if not math.isfinite(nm):
-                nm = -1.0
-            worst = min(worst, nm)
+            nm = _norm_margin(cx, s, V, E)
+            worst = min(worst, nm if math.isfinite(nm) else -1.0)
         return worst
 
-    def eps_interval(v: float) -> tuple[float, float]:
-        # closed forms from the eps-dependent conditions: eps in [max(r(T-d)/T, r e^{-k d}), ...]
-        r = float(_r(cx, arb(v)).mid())
-        T, d = sc.horizon.T, sc.horizon.delta
-        lo = max(r * (T - d) / T, r * math.exp(-sc.terminal.k_min * d), 0.0)
-        hi = min(r - v * d * math.exp(a * T), r)
-        return lo, hi
+    e_specs_all = [s for s in specs if s.uses_eps]
+    e_up = [s for s in e_specs_all if s.id in ("lemma3.2", "lemma4")]  # margins increase in eps
+    e_dn = [s for s in e_specs_all if s.id in ("eps_lt_r", "lemma3.1")]  # margins decrease
 
+    @functools.lru_cache(maxsize=4096)
     def best_eps(v: float) -> float:
-        lo, hi = eps_interval(v)
+        """Maximin over eps at fixed varrho: the crossing of the increasing and decreasing margins."""
         r = float(_r(cx, arb(v)).mid())
-        if r <= 0:
-            return max(1e-12, abs(r) + 1e-12)
-        cand = np.linspace(max(lo, 1e-9 * r), max(hi, lo) if hi > lo else min(r, lo * 1.5 + 1e-12), 41)
-        esp = [s for s in specs if s.uses_eps]
-        best = max(cand, key=lambda e: min_norm(v, float(e), esp))
-        return float(best)
+        if not r > 0:
+            return 1e-12
+        lo, hi = 1e-9 * r, r * (1 - 1e-12)
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if min_norm(v, mid, e_up) < min_norm(v, mid, e_dn):
+                lo = mid
+            else:
+                hi = mid
+        return 0.5 * (lo + hi)
 
-    # ---- sets in varrho (at the fixed eps, or per-varrho best eps when eps is free)
+    # ---- sets in varrho (at a fixed eps)
     def sets_at(e_for: Callable[[float], float]) -> dict[str, list[list[float]]]:
         return {s.id: _solve_set(lambda v, s=s: _mid_margin(cx, s, v, e_for(v)), 0.0, a, s.strict)
                 for s in vdep}
@@ -1038,22 +1064,36 @@ def _analyse(sc: Scenario, reading: Reading, varrho: float | None, eps: float | 
         return out
 
     paper_specs = [s for s in vdep if s.source == "paper"]
-    e_of = (lambda v: float(e_fix)) if e_fix is not None else best_eps
+    obj_specs = [s for s in vdep if _in_objective(cx, s)]
+    obj_paper = [s for s in paper_specs if _in_objective(cx, s)]
 
     # ---- witness varrho: the largest smallest normalized margin, searched in the most
     # demanding set that is non-empty: all conditions; else the paper's stated ones; else [0, a).
     if v_fix is None:
-        vs0 = sets_at(e_of)
-        f_all, f_pap = feasible(vs0, vdep), feasible(vs0, paper_specs)
-        if f_all:
-            region, which = f_all, vdep
-        elif f_pap:
-            region, which = f_pap, paper_specs
-        else:
-            region, which = [[0.0, a]], paper_specs or vdep
+        if e_fix is not None:
+            vs0 = sets_at(lambda v: float(e_fix))
+            f_all, f_pap = feasible(vs0, vdep), feasible(vs0, paper_specs)
+            if f_all:
+                region, which = f_all, obj_specs
+            elif f_pap:
+                region, which = f_pap, obj_paper
+            else:
+                region, which = [[0.0, a]], obj_paper or obj_specs
 
-        def score(v: float) -> float:
-            return min_norm(v, e_of(v), which)
+            def score(v: float) -> float:
+                return min_norm(v, float(e_fix), which)
+        else:
+            # eps free: maximin over (varrho, eps), eps by best_eps; all conditions first,
+            # then the paper's stated ones if no varrho satisfies all of them.
+            region = [[0.0, a]]
+            which = obj_specs
+
+            def score(v: float) -> float:
+                return min_norm(v, best_eps(v), which)
+
+            v_try, s_try = _maximise(score, 0.0, a)
+            if s_try < 0 and obj_paper:
+                which = obj_paper
 
         best_v, best_s = None, -math.inf
         for lo_i, hi_i in region:
