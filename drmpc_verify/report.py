@@ -1,0 +1,599 @@
+"""Executable notebook reports: ``notebooks/*.py`` (jupytext percent scripts) -> ``reports/*.html``.
+
+Each report is a notebook kept as a jupytext *percent* script (reviewable in
+diffs).  :func:`build_reports` reads it, injects a parameters cell (the
+scenarios to report on, the simulated duration, the quick flag), executes it
+headless with nbclient on the ``python3`` kernel, and exports a self-contained
+HTML file (figures embedded as base64 PNG) with nbconvert.  An ``index.html``
+links the reports, with one line of verdicts per report, and ``index.json``
+holds the same summaries for scripts.
+
+The build never allows errors: the first cell that raises stops it with a
+:class:`~drmpc_verify.errors.ReportError` naming the notebook, the cell index
+(0-based, in the notebook file, not counting the injected parameters cell)
+and the exception.  Everything is built in a temporary folder next to the
+output folder and moved into place only when every notebook has succeeded, so
+a failed build leaves the previous reports untouched and no half-written file.
+
+Notebook side
+-------------
+The notebooks use the helpers at the bottom of this module:
+:func:`emit_summary` (the line shown in the index, carried in a private MIME
+output that the exporter strips), :func:`md` (Markdown from computed values),
+:func:`md_table`, :func:`fmt`, :func:`layer_status` (whether a layer of the
+toolkit that a report needs exists yet) and :func:`load_scenarios`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from .errors import OptionError, ReportError
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+__all__ = [
+    "NOTEBOOKS",
+    "SUMMARY_MIME",
+    "ReportResult",
+    "ReportBuild",
+    "build_reports",
+    "default_notebooks_dir",
+    "notebook_names",
+    "emit_summary",
+    "md",
+    "md_table",
+    "fmt",
+    "layer_status",
+    "load_scenarios",
+]
+
+#: The reports, in build order: name -> (title, what it shows).
+NOTEBOOKS: dict[str, tuple[str, str]] = {
+    "certificate": ("Feasibility certificate",
+                    "conditions per preset and reading, admissible (varrho, eps) region, "
+                    "transient bound"),
+    "reproduction": ("Reproduction of Sec. VI",
+                     "Figs. 3-10 from the closed-loop simulator, against the paper's observations"),
+    "audit": ("Audit of the paper", "ledger of every checkable claim with evidence and verdict"),
+    "design": ("Design trade-offs",
+               "peak against observer speed, admissible eta, proposed designs"),
+    "properties": ("Properties and counterexamples",
+                   "what falsification found; counterexamples replayed"),
+}
+
+#: MIME type of the summary output a notebook emits (stripped from the HTML).
+SUMMARY_MIME = "application/vnd.drmpc-verify.summary+json"
+
+#: Simulated seconds per closed-loop run in quick mode.
+QUICK_DURATION = 10.0
+
+
+# --------------------------------------------------------------------------- records
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ReportResult:
+    """One built report.
+
+    Attributes
+    ----------
+    name : str
+        Notebook name (``certificate``, ``audit``, ...).
+    html : Path
+        Where the HTML was written (final location).
+    summary : dict
+        What the notebook emitted with :func:`emit_summary` (``line`` is the
+        one-line verdict shown in the index; ``status`` is ``"complete"`` or
+        ``"layer-missing"``).
+    seconds : float
+        Wall time to execute and export.
+    cells, figures : int
+        Number of executed code cells and of embedded PNG figures.
+    """
+
+    name: str
+    title: str
+    html: Path
+    summary: dict[str, Any]
+    seconds: float
+    cells: int
+    figures: int
+
+    @property
+    def line(self) -> str:
+        return str(self.summary.get("line", "(the notebook emitted no summary)"))
+
+    @property
+    def status(self) -> str:
+        return str(self.summary.get("status", "complete"))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "title": self.title, "html": self.html.name,
+                "summary": self.summary, "seconds": round(self.seconds, 3), "cells": self.cells,
+                "figures": self.figures}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ReportBuild:
+    """Result of :func:`build_reports`: the reports built, the index, the total time."""
+
+    out_dir: Path
+    index: Path
+    reports: tuple[ReportResult, ...]
+    seconds: float
+    quick: bool
+    source: str
+    parameters: dict[str, Any] = field(default_factory=dict)
+
+    def report(self, name: str) -> ReportResult:
+        for r in self.reports:
+            if r.name == name:
+                return r
+        raise KeyError(name)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"source": self.source, "quick": self.quick, "seconds": round(self.seconds, 3),
+                "parameters": self.parameters, "reports": [r.to_dict() for r in self.reports]}
+
+
+# --------------------------------------------------------------------------- discovery
+def default_notebooks_dir() -> Path:
+    """``notebooks/`` of the source tree (beside the package folder)."""
+    return Path(__file__).resolve().parent.parent / "notebooks"
+
+
+def notebook_names(notebooks_dir: str | Path | None = None) -> list[str]:
+    """Names of the notebooks in build order: the known ones first, then any others found."""
+    d = Path(notebooks_dir) if notebooks_dir is not None else default_notebooks_dir()
+    found = sorted(p.stem for p in d.glob("*.py") if not p.name.startswith(("_", ".")))
+    known = [n for n in NOTEBOOKS if n in found]
+    return known + [n for n in found if n not in NOTEBOOKS]
+
+
+# --------------------------------------------------------------------------- scenarios
+def _resolve_source(source: Any) -> tuple[str, list[Scenario] | None]:
+    """``(label, scenarios)``; ``scenarios is None`` means every preset."""
+    from .scenario import Scenario, load_scenario, preset, preset_names
+
+    if source is None:
+        return "presets " + ", ".join(preset_names()), None
+    if isinstance(source, Scenario):
+        return f"scenario {source.name}", [source]
+    if isinstance(source, Path) or (isinstance(source, str) and source.endswith(".toml")):
+        sc = load_scenario(source)
+        return f"scenario file {Path(source).name} ({sc.name})", [sc]
+    if isinstance(source, str):
+        return f"preset {source}", [preset(source)]
+    if isinstance(source, Sequence):
+        out = []
+        for s in source:
+            _, scs = _resolve_source(s)
+            out.extend(scs or [])
+        return "scenarios " + ", ".join(s.name for s in out), out
+    raise OptionError("scenario_or_preset", source,
+                      "a Scenario, a preset name, a .toml path, a list of them, or None")
+
+
+# --------------------------------------------------------------------------- execution
+def _parameters_source(params: Mapping[str, Any]) -> str:
+    lines = ["# Parameters injected by drmpc_verify.report.build_reports"]
+    for k, v in params.items():
+        lines.append(f"{k} = {v!r}")
+    return "\n".join(lines) + "\n"
+
+
+def _inject_parameters(nb: Any, params: Mapping[str, Any]) -> int:
+    """Insert the parameters cell after the cell tagged ``parameters`` (else first).
+
+    Returns the index of the injected cell.
+    """
+    import nbformat
+
+    cell = nbformat.v4.new_code_cell(_parameters_source(params))
+    cell.metadata["tags"] = ["injected-parameters"]
+    at = 0
+    for i, c in enumerate(nb.cells):
+        if "parameters" in c.get("metadata", {}).get("tags", []):
+            at = i + 1
+            break
+    nb.cells.insert(at, cell)
+    return at
+
+
+def _first_line(src: str) -> str:
+    for ln in src.splitlines():
+        if ln.strip() and not ln.strip().startswith("#"):
+            s = ln.strip()
+            return s if len(s) <= 60 else s[:57] + "..."
+    return ""
+
+
+def _execute(name: str, path: Path, params: Mapping[str, Any], workdir: Path, timeout: int,
+             progress: Callable[[str], None] | None) -> tuple[Any, int]:
+    """Execute one notebook cell by cell; returns ``(notebook, injected_index)``."""
+    import jupytext
+    from nbclient import NotebookClient
+    try:
+        nb = jupytext.read(path, fmt="py:percent")
+    except Exception as exc:  # a notebook that does not parse is a report failure too
+        raise ReportError(f"notebook {name!r} ({path}): cannot be read as a jupytext percent "
+                          f"script: {type(exc).__name__}: {exc}") from None
+    inj = _inject_parameters(nb, params)
+    env = dict(os.environ)
+    env.setdefault("OMP_NUM_THREADS", "1")
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    env["MPLBACKEND"] = "module://matplotlib_inline.backend_inline"
+    env["PYDEVD_DISABLE_FILE_VALIDATION"] = "1"
+    client = NotebookClient(nb, kernel_name="python3", timeout=timeout, allow_errors=False,
+                            resources={"metadata": {"path": str(workdir)}})
+    # The kernel's own stderr (e.g. jupyter_client's transport warning) goes to a log file,
+    # whose tail is quoted if the kernel dies.
+    log_path = workdir / f"{name}.kernel.log"
+    log = open(log_path, "wb")  # noqa: SIM115 (closed below)
+    try:
+        return _run_cells(name, nb, inj, client, env, log, log_path, timeout, progress)
+    finally:
+        log.close()
+
+
+def _run_cells(name: str, nb: Any, inj: int, client: Any, env: dict[str, str], log: Any,
+               log_path: Path, timeout: int, progress: Callable[[str], None] | None
+               ) -> tuple[Any, int]:
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError, DeadKernelError
+
+    code_cells = [i for i, c in enumerate(nb.cells) if c.cell_type == "code"]
+    with client.setup_kernel(env=env, stderr=log, stdout=log):
+        for k, i in enumerate(code_cells, start=1):
+            cell = nb.cells[i]
+            file_index = i if i < inj else i - 1
+            if progress is not None:
+                progress(f"  {name}: cell {k}/{len(code_cells)}"
+                         + ("" if i == inj else f" ({_first_line(cell.source)})"))
+            try:
+                client.execute_cell(cell, i)
+            except CellExecutionError as exc:
+                where = ("the injected parameters cell" if i == inj
+                         else f"cell {file_index} of {name}.py ({_first_line(cell.source)!r})")
+                raise ReportError(f"notebook {name!r} failed in {where}: {exc.ename}: "
+                                  f"{_one_line(exc.evalue)}") from None
+            except CellTimeoutError:
+                raise ReportError(f"notebook {name!r} timed out in cell {file_index} "
+                                  f"({_first_line(cell.source)!r}) after {timeout} s") from None
+            except DeadKernelError as exc:
+                log.flush()
+                tail = log_path.read_text(errors="replace")[-300:]
+                raise ReportError(f"notebook {name!r}: the kernel died in cell {file_index} "
+                                  f"({_first_line(cell.source)!r}): {_one_line(str(exc))}"
+                                  + (f"; kernel log: {_one_line(tail)}" if tail.strip() else "")
+                                  ) from None
+    return nb, inj
+
+
+def _one_line(s: str) -> str:
+    s = " ".join(str(s).split())
+    return s if len(s) <= 300 else s[:297] + "..."
+
+
+def _extract_summary(nb: Any) -> dict[str, Any]:
+    """The last summary emitted by the notebook; summary outputs are removed from ``nb``."""
+    summary: dict[str, Any] = {}
+    for cell in nb.cells:
+        if cell.cell_type != "code":
+            continue
+        keep = []
+        for out in cell.get("outputs", []):
+            data = out.get("data", {})
+            if SUMMARY_MIME in data:
+                val = data[SUMMARY_MIME]
+                summary = json.loads(val) if isinstance(val, str) else dict(val)
+                continue
+            keep.append(out)
+        cell["outputs"] = keep
+    return summary
+
+
+def _count_figures(nb: Any) -> int:
+    return sum(1 for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+               if "image/png" in o.get("data", {}))
+
+
+def _export_html(nb: Any, title: str) -> str:
+    from nbconvert import HTMLExporter
+    from nbconvert.preprocessors import TagRemovePreprocessor
+    from traitlets.config import Config
+
+    cfg = Config()
+    cfg.TagRemovePreprocessor.remove_cell_tags = {"remove-cell", "injected-parameters-hidden"}
+    cfg.TagRemovePreprocessor.remove_input_tags = {"remove-input"}
+    cfg.TagRemovePreprocessor.enabled = True
+    exporter = HTMLExporter(config=cfg, template_name="lab")
+    exporter.embed_images = True
+    exporter.register_preprocessor(TagRemovePreprocessor(config=cfg), enabled=True)
+    nb.metadata["title"] = title
+    body, _ = exporter.from_notebook_node(nb, resources={"metadata": {"name": title}})
+    return body
+
+
+# --------------------------------------------------------------------------- index
+_BADGE = {"complete": "", "layer-missing": " (layer missing)"}
+
+
+def _esc(s: str) -> str:
+    return (str(s).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+            .replace('"', "&quot;"))
+
+
+def _index_html(entries: list[dict[str, Any]], source: str, quick: bool) -> str:
+    rows = []
+    for e in entries:
+        s = e.get("summary", {})
+        status = s.get("status", "complete")
+        rows.append(
+            f"<tr><td><a href=\"{_esc(e['html'])}\">{_esc(e['title'])}</a>"
+            f"{_esc(_BADGE.get(status, ' (' + status + ')'))}</td>"
+            f"<td>{_esc(s.get('line', '(no summary)'))}</td>"
+            f"<td>{_esc(e.get('source', ''))}{' (quick)' if e.get('quick') else ''}</td>"
+            f"<td>{e.get('seconds', 0):.1f} s</td></tr>")
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>drmpc_verify reports</title>
+<style>
+body {{ font-family: system-ui, sans-serif; margin: 2em auto; max-width: 72em; color: #222; }}
+table {{ border-collapse: collapse; width: 100%; }}
+th, td {{ border-bottom: 1px solid #ccc; padding: 0.4em 0.6em; text-align: left;
+         vertical-align: top; }}
+th {{ background: #f3f3f3; }}
+</style></head><body>
+<h1>drmpc_verify reports</h1>
+<p>Latest build: {_esc(source)}{' &mdash; quick mode (short simulations, coarse grids)' if quick
+                                 else ''}.</p>
+<table><thead><tr><th>report</th><th>verdicts</th><th>built from</th><th>build time</th></tr>
+</thead><tbody>
+{chr(10).join(rows)}
+</tbody></table>
+<p>Each report is an executed notebook of <code>notebooks/</code>; every number in its text is
+computed in the notebook. Rebuild with <code>drmpc-verify report</code>.</p>
+</body></html>
+"""
+
+
+def _merged_entries(out_dir: Path, new: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """This build's entries, plus earlier ones still present in ``out_dir`` (by notebook order)."""
+    old: list[dict[str, Any]] = []
+    p = out_dir / "index.json"
+    if p.exists():
+        try:
+            old = json.loads(p.read_text(encoding="utf-8")).get("reports", [])
+        except (OSError, ValueError, AttributeError):
+            old = []
+    names = {e["name"] for e in new}
+    keep = [e for e in old if isinstance(e, dict) and e.get("name") not in names
+            and (out_dir / str(e.get("html", ""))).exists()]
+    order = list(NOTEBOOKS)
+    allv = new + keep
+    return sorted(allv, key=lambda e: (order.index(e["name"]) if e["name"] in order else len(order),
+                                       e["name"]))
+
+
+# --------------------------------------------------------------------------- build
+def build_reports(scenario_or_preset: Any = None, notebooks: Sequence[str] | None = None,
+                  out_dir: str | Path = "reports", quick: bool = False,
+                  progress: Callable[[str], None] | None = None, *,
+                  notebooks_dir: str | Path | None = None, duration: float | None = None,
+                  timeout: int | None = None) -> ReportBuild:
+    """Execute report notebooks headless and export them as standalone HTML with an index.
+
+    Parameters
+    ----------
+    scenario_or_preset : Scenario, str, Path, sequence of them, or None
+        What to report on: a scenario, a preset name, a scenario TOML path, or
+        ``None`` for every preset.  (The audit always audits the paper's own
+        presets; it says so when given another scenario.)
+    notebooks : sequence of str, optional
+        Names of the notebooks to build (default: every notebook found).
+    out_dir : str or Path
+        Output folder (created); ``<name>.html``, ``index.html`` and
+        ``index.json`` are written there atomically.
+    quick : bool
+        Short simulations (``QUICK_DURATION`` simulated seconds), coarse grids.
+    progress : callable, optional
+        Called with one line of text per step (the CLI prints them on stderr).
+    notebooks_dir : str or Path, optional
+        Folder of the ``*.py`` notebooks (default :func:`default_notebooks_dir`).
+    duration : float, optional
+        Simulated seconds per closed-loop run (default: quick ``QUICK_DURATION``,
+        else each scenario's ``simulation.duration``).
+    timeout : int, optional
+        Per-cell timeout in seconds (default 300 quick, 1200 full).
+
+    Returns
+    -------
+    ReportBuild
+
+    Raises
+    ------
+    ReportError
+        A notebook failed (names the notebook, the cell and the exception), or
+        could not be read; nothing is written to ``out_dir`` then.
+    OptionError, ScenarioError
+        Unknown notebook name or bad scenario.
+    """
+    t_start = time.perf_counter()
+    nb_dir = Path(notebooks_dir) if notebooks_dir is not None else default_notebooks_dir()
+    if not nb_dir.is_dir():
+        raise ReportError(f"notebooks folder {str(nb_dir)!r} does not exist (build from a source "
+                          "checkout, or pass notebooks_dir)")
+    available = notebook_names(nb_dir)
+    if notebooks is None or len(notebooks) == 0:
+        names = available
+    else:
+        names = []
+        for n in notebooks:
+            n = Path(n).stem if str(n).endswith(".py") else str(n)
+            if n not in available:
+                raise OptionError("notebook", n, available)
+            if n not in names:
+                names.append(n)
+    if not names:
+        raise ReportError(f"no notebooks found in {str(nb_dir)!r}")
+    if duration is not None and not (isinstance(duration, (int, float)) and duration > 0
+                                     and math.isfinite(duration)):
+        raise OptionError("duration", duration, "a positive number of seconds")
+    label, scenarios = _resolve_source(scenario_or_preset)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    timeout = int(timeout if timeout is not None else (300 if quick else 1200))
+
+    def say(msg: str) -> None:
+        if progress is not None:
+            progress(msg)
+
+    tmp = Path(tempfile.mkdtemp(prefix=".report-build-", dir=out))
+    try:
+        scen_dir = tmp / "scenarios"
+        scen_dir.mkdir()
+        scen_files: dict[str, str] = {}
+        if scenarios is not None:
+            for i, sc in enumerate(scenarios):
+                f = scen_dir / f"{i:02d}-{sc.name}.toml"
+                sc.write_toml(f)
+                scen_files[sc.name] = str(f)
+        params = {
+            "SCENARIO_FILES": scen_files,  # {} means every preset
+            "SOURCE": label,
+            "QUICK": bool(quick),
+            "DURATION": None if duration is None and not quick else
+            float(duration if duration is not None else QUICK_DURATION),
+        }
+        work = tmp / "work"
+        work.mkdir()
+        built: list[tuple[str, str, Path, dict[str, Any], float, int, int]] = []
+        for k, name in enumerate(names, start=1):
+            title = NOTEBOOKS.get(name, (name, ""))[0]
+            say(f"[{k}/{len(names)}] {name}: executing {nb_dir / (name + '.py')}")
+            t0 = time.perf_counter()
+            nb, _ = _execute(name, nb_dir / f"{name}.py", params, work, timeout, progress)
+            summary = _extract_summary(nb)
+            figs = _count_figures(nb)
+            cells = sum(1 for c in nb.cells if c.cell_type == "code")
+            say(f"[{k}/{len(names)}] {name}: exporting HTML ({figs} figures)")
+            html = _export_html(nb, f"{title} — drmpc_verify")
+            (tmp / f"{name}.html").write_text(html, encoding="utf-8")
+            dt = time.perf_counter() - t0
+            say(f"[{k}/{len(names)}] {name}: done in {dt:.1f} s — "
+                f"{summary.get('line', '(no summary)')}")
+            built.append((name, title, tmp / f"{name}.html", summary, dt, cells, figs))
+
+        # Everything succeeded: move the reports into place, then the index.
+        results = []
+        entries = []
+        for name, title, p, summary, dt, cells, figs in built:
+            dest = out / p.name
+            os.replace(p, dest)
+            results.append(ReportResult(name=name, title=title, html=dest, summary=summary,
+                                        seconds=dt, cells=cells, figures=figs))
+            entries.append({**results[-1].to_dict(), "source": label, "quick": bool(quick)})
+        merged = _merged_entries(out, entries)
+        index_json = json.dumps({"source": label, "quick": bool(quick), "reports": merged},
+                                indent=2, allow_nan=False) + "\n"
+        (tmp / "index.json").write_text(index_json, encoding="utf-8")
+        (tmp / "index.html").write_text(_index_html(merged, label, quick), encoding="utf-8")
+        os.replace(tmp / "index.json", out / "index.json")
+        os.replace(tmp / "index.html", out / "index.html")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    total = time.perf_counter() - t_start
+    say(f"built {len(results)} report(s) in {total:.1f} s: {out / 'index.html'}")
+    return ReportBuild(out_dir=out, index=out / "index.html", reports=tuple(results),
+                       seconds=total, quick=bool(quick), source=label,
+                       parameters={k: v for k, v in params.items() if k != "SCENARIO_FILES"})
+
+
+# =========================================================================== notebook helpers
+def emit_summary(line: str, *, status: str = "complete", **data: Any) -> None:
+    """Emit the report's one-line verdict for the index (and show it in the notebook).
+
+    ``status`` is ``"complete"`` or ``"layer-missing"``; ``data`` must be JSON-safe.
+    """
+    from IPython.display import Markdown, display
+
+    payload = {"line": line, "status": status, **data}
+    json.dumps(payload, allow_nan=False)  # fail here, not in the builder
+    display({SUMMARY_MIME: payload}, raw=True)
+    display(Markdown(f"**Summary:** {line}"))
+
+
+def md(text: str):
+    """``IPython.display.Markdown`` of a string built from computed values (display it)."""
+    from IPython.display import Markdown
+
+    return Markdown(text)
+
+
+def fmt(x: Any, digits: int = 4) -> str:
+    """Compact number formatting for report text: ``digits`` significant digits."""
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return str(x)
+    if isinstance(x, str):
+        return x
+    if isinstance(x, (list, tuple)):
+        return "[" + ", ".join(fmt(v, digits) for v in x) + "]"
+    try:
+        xf = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    if math.isnan(xf):
+        return "nan"
+    if math.isinf(xf):
+        return "∞" if xf > 0 else "−∞"
+    if xf == 0:
+        return "0"
+    ax = abs(xf)
+    if 1e-3 <= ax < 1e5:
+        return f"{xf:.{digits}g}"
+    return f"{xf:.{max(digits - 1, 1)}e}"
+
+
+def md_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    """A Markdown table; cells are formatted with :func:`fmt` and ``|`` is escaped."""
+    def cell(v: Any) -> str:
+        s = fmt(v) if not isinstance(v, str) else v
+        return s.replace("|", "\\|").replace("\n", " ")
+
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(cell(v) for v in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def layer_status(*modules: str) -> tuple[bool, list[str]]:
+    """``(all present, missing)`` for dotted module names such as ``"drmpc_verify.sim"``."""
+    import importlib.util
+
+    missing = []
+    for m in modules:
+        try:
+            spec = importlib.util.find_spec(m)
+        except (ModuleNotFoundError, ValueError):
+            spec = None
+        if spec is None:
+            missing.append(m)
+    return (not missing, missing)
+
+
+def load_scenarios(files: Mapping[str, str] | None) -> dict[str, Scenario]:
+    """The scenarios a report is about: the injected files, or every preset when none."""
+    from .scenario import load_scenario, preset, preset_names
+
+    if files:
+        return {name: load_scenario(p) for name, p in files.items()}
+    return {name: preset(name) for name in preset_names()}

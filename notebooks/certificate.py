@@ -1,0 +1,326 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Feasibility certificate
+#
+# Every offline condition of the paper (Lemma 1, Lemma 2 as used in (34), the observers,
+# Assumptions 1-2, Lemmas 3-4, Theorem 1, Remark 2, the consistency of (6), (15), (20)) for
+# each scenario, under each of the four readings of the paper's two ambiguous passages
+# (ambiguity B: the tightened input set (26), `shift` or `symmetric`; ambiguity C: `lambda_r`
+# inside `r`, `literal` or `tightened`).  Margins are guaranteed enclosures (ball arithmetic);
+# `holds` means the whole enclosure is on the right side of zero.  Where the scenario leaves
+# `varrho` (and `eps`) free, the certificate evaluates at its *witness*: the value with the
+# largest smallest normalized margin.
+
+# %% tags=["parameters"]
+# Defaults for running this notebook by hand; `drmpc-verify report` injects its own.
+SCENARIO_FILES = {}  # name -> scenario TOML; empty: every preset
+SOURCE = "presets"
+QUICK = False
+DURATION = None
+
+# %% tags=["remove-input"]
+import warnings
+
+import matplotlib.pyplot as plt
+import numpy as np
+from IPython.display import display
+from matplotlib.lines import Line2D
+from scipy.interpolate import RegularGridInterpolator
+
+from drmpc_verify.certificate import certify
+from drmpc_verify.conditions import analyse
+from drmpc_verify.report import emit_summary, fmt, load_scenarios, md, md_table
+from drmpc_verify.scenario import LAMBDA_R_READINGS, TIGHTENINGS, Reading
+
+plt.rcParams.update({"figure.dpi": 100, "axes.grid": True, "grid.alpha": 0.3,
+                     "legend.fontsize": 8, "axes.titlesize": 10})
+warnings.filterwarnings("ignore", category=RuntimeWarning)
+
+SCENARIOS = load_scenarios(SCENARIO_FILES)
+READINGS = [Reading(tightening=t, lambda_r=l) for t in TIGHTENINGS for l in LAMBDA_R_READINGS]
+MARK = {"holds": "✅ holds", "fails": "❌ fails", "inconclusive": "❔ inconclusive"}
+
+
+def rlabel(rd):
+    return f"{rd.tightening} / {rd.lambda_r}"
+
+
+CERTS = {name: {rlabel(rd): certify(sc, reading=rd) for rd in READINGS}
+         for name, sc in SCENARIOS.items()}
+display(md(f"Report on **{SOURCE}**: {len(SCENARIOS)} scenario(s) "
+           f"({', '.join(f'`{n}`' for n in SCENARIOS)}), {len(READINGS)} readings each."))
+
+# %% [markdown]
+# ## Verdicts at a glance
+#
+# One row per scenario and reading: the overall verdict (the worst condition verdict), the
+# counts, the `varrho` and `eps` evaluated at and where they came from, and the set of
+# `varrho` for which every `varrho`-dependent condition holds (all conditions, and those the
+# paper states).
+
+# %% tags=["remove-input"]
+def intervals(xs):
+    if not xs:
+        return "∅"
+    return " ∪ ".join(f"[{fmt(a, 5)}, {fmt(b, 5)}]" for a, b in xs)
+
+
+rows = []
+for name, certs in CERTS.items():
+    for rl, c in certs.items():
+        d = c.to_dict()
+        bad = [x["id"] for x in d["conditions"] if x["verdict"] != "holds"]
+        rows.append([f"`{name}`", rl, MARK[d["verdict"]],
+                     f"{d['counts']['holds']} / {d['counts']['fails']} / "
+                     f"{d['counts']['inconclusive']}",
+                     f"{fmt(d['varrho']['value'], 5)} ({d['varrho']['source']})",
+                     f"{fmt(d['eps']['value'], 5)} ({d['eps']['source']})",
+                     intervals(d["feasible_varrho"]), intervals(d["feasible_varrho_paper"]),
+                     ", ".join(f"`{b}`" for b in bad) or "—"])
+display(md(md_table(["scenario", "reading (B / C)", "verdict", "holds / fails / inconcl.",
+                     "varrho", "eps", "varrho set (all)", "varrho set (paper's)",
+                     "not holding"], rows)))
+
+# %% [markdown]
+# ## Condition tables
+#
+# For each scenario and reading: the value (`lhs`), the bound (`rhs`), the margin with its
+# guaranteed enclosure, the verdict and the paper reference.  *source* `proof` marks an
+# obligation that the paper's proofs use without stating it; `claim` marks Remark 2.
+
+# %% tags=["remove-input"]
+for name, certs in CERTS.items():
+    display(md(f"### `{name}`"))
+    for rl, c in certs.items():
+        d = c.to_dict()
+        rows = []
+        for x in d["conditions"]:
+            rows.append([f"`{x['id']}`", x["reference"], x["relation"], fmt(x["lhs"], 6),
+                         fmt(x["rhs"], 6),
+                         f"{fmt(x['margin'], 4)} [{fmt(x['margin_lower'], 4)}, "
+                         f"{fmt(x['margin_upper'], 4)}]",
+                         x["source"], MARK[x["verdict"]]])
+        display(md(f"#### `{name}`, reading {rl}: {MARK[d['verdict']]} "
+                   f"({d['counts']['holds']} hold, {d['counts']['fails']} fail, "
+                   f"{d['counts']['inconclusive']} inconclusive; varrho = "
+                   f"{fmt(d['varrho']['value'], 6)} from {d['varrho']['source']}, eps = "
+                   f"{fmt(d['eps']['value'], 6)} from {d['eps']['source']})\n\n"
+                   + md_table(["id", "reference", "relation", "value", "bound",
+                               "margin [enclosure]", "source", "verdict"], rows)))
+    # printed numbers: reading-independent
+    d = next(iter(certs.values())).to_dict()
+    if d["checks"]:
+        rows = [[f"`{x['id']}`", x["statement"], fmt(x["lhs"], 6), fmt(x["rhs"], 6),
+                 MARK[x["verdict"]], x["note"]] for x in d["checks"]]
+        display(md(f"#### `{name}`: printed numbers (informational, not in the verdict)\n\n"
+                   + md_table(["id", "statement", "value", "tolerance", "verdict", "note"], rows)))
+
+# %% [markdown]
+# ## The admissible (varrho, eps) region
+#
+# For each reading, the certificate is evaluated on a grid over (`varrho`, `eps`) and the
+# margin of every condition that depends on them is interpolated (the margins are smooth,
+# nearly affine functions of `varrho` and `eps`, so their zero lines are accurate even on a
+# coarse grid).  Light shading: every condition that the paper *states* holds; dark shading:
+# every condition, including the proof obligations and Remark 2.  The dashed line is the
+# paper's `eps`; the paper prints no `varrho`, so its choice is a line, not a point.  The
+# star is the certificate's witness (largest smallest normalized margin, `eps` free).
+# Conditions that do not depend on (`varrho`, `eps`) and fail exclude the whole plane; they
+# are named in each panel's title.
+
+# %% tags=["remove-input"]
+try:
+    from drmpc_verify import design as _design  # noqa: F401
+
+    HAVE_DESIGN_MAP = hasattr(_design, "region_map")
+except ImportError:
+    HAVE_DESIGN_MAP = False
+
+NV = NE = 3 if QUICK else 6
+COLORS = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+
+
+def margin_grid(sc, rd, vs, es):
+    """Margins (mid) and verdicts of the (varrho, eps)-dependent conditions on the grid."""
+    marg, verd, meta = {}, {}, {}
+    static_fail = set()
+    for i, v in enumerate(vs):
+        for j, e in enumerate(es):
+            an = analyse(sc, reading=rd, varrho=float(v), eps=float(e))
+            for c in an.conditions:
+                if not c.depends_on:
+                    if c.verdict != "holds":
+                        static_fail.add(c.id)
+                    continue
+                marg.setdefault(c.id, np.full((len(vs), len(es)), np.nan))[i, j] = c.margin
+                verd.setdefault(c.id, np.empty((len(vs), len(es)), dtype=object))[i, j] = c.verdict
+                meta[c.id] = c.source
+    return marg, verd, meta, sorted(static_fail)
+
+
+def region(sc, rd, ax, witness, eps_paper, v_hi):
+    v_w, e_w = witness
+    e_lo = min(e_w, eps_paper if eps_paper is not None else e_w)
+    e_hi = max(e_w, eps_paper if eps_paper is not None else e_w)
+    vs = np.linspace(0.0, 1.4 * max(v_w, v_hi, 0.005), NV)
+    es = np.linspace(e_lo - 0.002, e_hi + 0.002, NE)
+    marg, verd, meta, static_fail = margin_grid(sc, rd, vs, es)
+    fv = np.linspace(vs[0], vs[-1], 241)
+    fe = np.linspace(es[0], es[-1], 241)
+    FV, FE = np.meshgrid(fv, fe, indexing="ij")
+    pts = np.stack([FV.ravel(), FE.ravel()], axis=1)
+    ok_paper = np.ones(FV.shape, dtype=bool)
+    ok_all = np.ones(FV.shape, dtype=bool)
+    handles = []
+    for k, (cid, M) in enumerate(marg.items()):
+        vals = set(verd[cid].ravel())
+        if len(vals) == 1:  # same verdict on the whole window: no boundary inside it
+            good = np.full(FV.shape, vals == {"holds"})
+        else:
+            Mi = np.where(np.isfinite(M), M, -1.0)
+            f = RegularGridInterpolator((vs, es), Mi)
+            good = f(pts).reshape(FV.shape) >= 0
+            col = COLORS[k % len(COLORS)]
+            ax.contour(FV, FE, f(pts).reshape(FV.shape), levels=[0.0], colors=[col],
+                       linewidths=1.2)
+            handles.append(Line2D([], [], color=col, label=f"{cid} = 0"))
+        ok_all &= good
+        if meta[cid] == "paper":
+            ok_paper &= good
+    shade = np.where(ok_all, 2, np.where(ok_paper, 1, 0)).astype(float)
+    ax.contourf(FV, FE, shade, levels=[0.5, 1.5, 2.5], colors=["#b7e4b0", "#3c9a3c"],
+                alpha=0.8)
+    if eps_paper is not None:
+        ax.axhline(eps_paper, color="k", ls="--", lw=1)
+        handles.append(Line2D([], [], color="k", ls="--", label=f"paper eps = {eps_paper:g}"))
+    ax.plot([v_w], [e_w], marker="*", color="k", ms=10, ls="none")
+    handles.append(Line2D([], [], marker="*", color="k", ls="none", label="witness"))
+    handles.append(plt.Rectangle((0, 0), 1, 1, color="#b7e4b0", label="paper's conditions hold"))
+    handles.append(plt.Rectangle((0, 0), 1, 1, color="#3c9a3c", label="all conditions hold"))
+    ax.set_xlabel("varrho (m/s)")
+    ax.set_ylabel("eps (m)")
+    title = rlabel(rd)
+    if static_fail:
+        title += "\nstatic failures: " + ", ".join(static_fail)
+    ax.set_title(title)
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2,
+              framealpha=0.9)
+    return {"paper_area": float(ok_paper.mean()), "all_area": float(ok_all.mean()),
+            "static_fail": static_fail}
+
+
+REGION = {}
+for name, sc in SCENARIOS.items():
+    fig, axes = plt.subplots(1, len(READINGS), figsize=(5.0 * len(READINGS), 7.0),
+                             constrained_layout=True)
+    REGION[name] = {}
+    for ax, rd in zip(np.atleast_1d(axes), READINGS, strict=True):
+        w = certify(sc.replace({"design": {}}), reading=rd).analysis
+        fixed = CERTS[name][rlabel(rd)].analysis
+        v_hi = max([b for _, b in fixed.feasible_varrho_paper] + [fixed.varrho])
+        REGION[name][rlabel(rd)] = region(sc, rd, ax, (w.varrho, w.eps), sc.eps, v_hi)
+    fig.suptitle(f"{name}: admissible (varrho, eps) region under each reading "
+                 f"({NV}x{NE} grid of certificates)")
+    plt.show()
+
+# %% tags=["remove-input"]
+rows = []
+for name, certs in CERTS.items():
+    for rl, c in certs.items():
+        an = c.analysis
+        rows.append([f"`{name}`", rl, fmt(an.eps, 5), intervals(an.feasible_varrho_paper),
+                     intervals(an.feasible_varrho), intervals(an.feasible_eps)])
+display(md("At the scenario's own `eps` (the paper's), the exact sets of `varrho` computed by "
+           "the certificate (bisection on the rigorous margins):\n\n"
+           + md_table(["scenario", "reading", "eps", "varrho: paper's conditions",
+                       "varrho: all conditions", "eps set at the witness varrho"], rows)))
+
+# %% [markdown]
+# ## The transient bound
+#
+# Theorem 1 (2) needs `sup_t ||e^{(W-LC)t}||`.  The certificate encloses it rigorously
+# (branch and bound with ball-arithmetic matrix exponentials, Lyapunov tail); the curve below
+# is the floating-point `||e^{(W-LC)t}||_2`, the band the certified enclosure of its supremum.
+# For comparison: the bound `||Theta|| ||Theta^-1||` that (32) gives (with `e^{+Lambda t}`, see
+# the audit for the printed sign), and the peak with the gain printed in Sec. VI.  For DOB (14)
+# the error system (15) is scalar, `e' = d_v' - L1 e`, whose transient peak is 1.
+
+# %% tags=["remove-input"]
+from scipy.linalg import expm
+
+from drmpc_verify.observer import design_observer
+
+TRANSIENT = {}
+for name, sc in SCENARIOS.items():
+    c = next(iter(CERTS[name].values()))
+    q = c.analysis.quantities
+    if sc.observer.kind != "dob19":
+        eb = q.get("estimation_error_bound")
+        display(md(f"**`{name}`** uses DOB (14) with `L1 = {fmt(sc.observer.L1)}`: the error pole "
+                   f"is {fmt(-sc.observer.L1)} (transient peak 1); the certified bound on "
+                   f"`sup_t |e_dv(t)|` is "
+                   + (f"{fmt(eb.value, 6)} in [{fmt(eb.lower, 6)}, {fmt(eb.upper, 6)}] "
+                      f"({eb.note})." if eb is not None else "not available.")))
+        continue
+    obs = design_observer(sc.observer)
+    A = obs.A_err
+    tp = q["transient_peak"]
+    w, Theta = np.linalg.eig(A)
+    kappa = float(np.linalg.cond(Theta))
+    ts = np.linspace(0.0, 8.0, 801)
+    nrm = np.array([np.linalg.norm(expm(A * t), 2) for t in ts])
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    ax.plot(ts, nrm, label="||e^{(W-LC)t}||_2 (float)")
+    ax.axhspan(tp.lower, tp.upper, color="C1", alpha=0.4,
+               label=f"certified sup in [{tp.lower:.8g}, {tp.upper:.8g}]")
+    ax.axhline(tp.lower, color="C1", lw=0.8)
+    ax.axhline(kappa, color="C3", ls=":", label=f"(32): ||Θ|| ||Θ⁻¹|| = {kappa:.4g}")
+    if "transient_peak_printed_gain" in q:
+        tq = q["transient_peak_printed_gain"]
+        ax.axhline(tq.value, color="C2", ls="--", lw=1,
+                   label=f"peak with the printed gain: {tq.value:.6g}")
+    ax.set_yscale("log")
+    ax.set_xlabel("t - t0 (s)")
+    ax.set_ylabel("||e^{(W-LC)(t-t0)}||_2 (-, log scale)")
+    ax.set_title(f"{name}: transient of the DOB (19) error system (22)")
+    ax.legend()
+    plt.show()
+    TRANSIENT[name] = {"lower": tp.lower, "upper": tp.upper, "kappa": kappa}
+    i = int(np.argmax(nrm))
+    eb = q.get("estimation_error_bound")
+    display(md(
+        f"**`{name}`**: `sup_t ||e^{{(W-LC)t}}||` is certified in [{tp.lower:.10g}, "
+        f"{tp.upper:.10g}] (relative width {(tp.upper - tp.lower) / tp.lower:.1e}); the float "
+        f"curve peaks at {nrm[i]:.6g} near t = {ts[i]:.3g} s.  The eigenvector bound of (32), "
+        f"{kappa:.4g}, is {kappa / tp.upper:.3g} times the true peak.  With it, Theorem 1 (2) "
+        f"asks `varrho >= {fmt(q['eta_used'].value, 5)} x {tp.upper:.6g} = "
+        f"{fmt(q['eta_used'].value * tp.upper, 5)}` ({q['eta_used'].note})"
+        + (f"; the bound on `sup |e_dv|` from the actual initial error is "
+           f"{fmt(eb.value, 5)}." if eb is not None else ".")))
+
+# %% tags=["remove-input"]
+parts = []
+static_all = {}
+for name, certs in CERTS.items():
+    verdicts = [c.verdict for c in certs.values()]
+    n_hold = sum(v == "holds" for v in verdicts)
+    statics = sorted({x.id for c in certs.values() for x in c.conditions
+                      if not x.depends_on and x.verdict != "holds"})
+    static_all[name] = statics
+    parts.append(f"{name}: holds in {n_hold}/{len(verdicts)} readings"
+                 + (f" (static failures: {', '.join(statics)})" if statics else ""))
+emit_summary("; ".join(parts),
+             verdicts={n: {rl: c.verdict for rl, c in certs.items()} for n, certs in CERTS.items()},
+             static_failures=static_all, transient=TRANSIENT)

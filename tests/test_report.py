@@ -1,0 +1,222 @@
+"""Reports: every notebook executes in quick mode through the builder the CLI uses; the HTML has
+its sections and embedded figures; a failing cell stops the build, names notebook and cell, and
+leaves nothing half-written."""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+
+import pytest
+
+from drmpc_verify.cli import main
+from drmpc_verify.errors import OptionError, ReportError
+from drmpc_verify.report import SUMMARY_MIME, build_reports, default_notebooks_dir, notebook_names
+
+pytestmark = pytest.mark.notebooks
+
+#: Section headings each report must contain (the notebooks' own Markdown).
+SECTIONS = {
+    "certificate": ["Feasibility certificate", "Verdicts at a glance", "Condition tables",
+                    "The admissible (varrho, eps) region", "The transient bound"],
+    "audit": ["Audit of the paper", "A. Printed numbers", "B. The design of Sec. VI",
+              "C. Internal consistency", "D. Remark 2", "E. Qualitative statements",
+              "The ledger"],
+    "reproduction": ["Reproduction of Sec. VI"],
+    "design": ["Design trade-offs"],
+    "properties": ["Properties"],
+}
+#: Reports that must embed at least this many figures when their layer exists.
+MIN_FIGURES = {"certificate": 3, "audit": 2}
+#: The whole quick build must fit in this budget (seconds) on the 2-core reference machine.
+QUICK_BUDGET = 120.0
+
+IMG = re.compile(r'<img[^>]+src="data:image/png;base64,[A-Za-z0-9+/=]{200,}')
+
+
+def _write(d, name, text):
+    d.mkdir(parents=True, exist_ok=True)
+    (d / f"{name}.py").write_text(text, encoding="utf-8")
+
+
+GOOD = '''# %% [markdown]
+# # Tiny report
+
+# %% tags=["parameters"]
+SCENARIO_FILES = {}
+QUICK = False
+DURATION = None
+
+# %%
+import matplotlib.pyplot as plt
+from drmpc_verify.report import emit_summary, load_scenarios, md
+scs = load_scenarios(SCENARIO_FILES)
+fig, ax = plt.subplots()
+ax.plot([0, 1], [1, 0], label="line")
+ax.set_xlabel("t (s)"); ax.set_ylabel("y (m)"); ax.legend()
+plt.show()
+md(f"## Computed section\\n\\nQUICK = {QUICK}")
+
+# %%
+emit_summary(f"tiny ok: {sorted(scs)}", quick=QUICK, duration=DURATION, names=sorted(scs))
+'''
+
+BROKEN = '''# %% tags=["parameters"]
+QUICK = False
+
+# %%
+x = 1
+
+# %%
+raise ValueError("deliberate failure")
+'''
+
+
+# --------------------------------------------------------------------------- the real notebooks
+@pytest.fixture(scope="module")
+def quick_build(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reports")
+    lines: list[str] = []
+    t0 = time.perf_counter()
+    build = build_reports(None, out_dir=out, quick=True, progress=lines.append)
+    return build, time.perf_counter() - t0, lines
+
+
+@pytest.mark.slow
+def test_every_notebook_builds_in_quick_mode(quick_build):
+    build, seconds, lines = quick_build
+    names = notebook_names()
+    assert [r.name for r in build.reports] == names
+    for name in ("certificate", "audit"):
+        assert name in names
+    assert seconds <= QUICK_BUDGET, f"quick build took {seconds:.1f} s > {QUICK_BUDGET} s"
+    assert any("done in" in ln for ln in lines)  # progress was reported
+
+
+@pytest.mark.slow
+def test_html_has_sections_and_embedded_figures(quick_build):
+    build, _, _ = quick_build
+    for r in build.reports:
+        html = r.html.read_text(encoding="utf-8")
+        assert r.html.parent == build.out_dir
+        for heading in SECTIONS.get(r.name, []):
+            assert heading in html, f"{r.name}: section {heading!r} missing"
+        # no error output and no leftover summary payload
+        assert "Traceback (most recent call last)" not in html
+        assert SUMMARY_MIME not in html
+        if r.status == "complete":
+            need = MIN_FIGURES.get(r.name, 1)
+            assert len(IMG.findall(html)) >= need, f"{r.name}: fewer than {need} figures"
+            assert r.figures >= need
+        else:  # a layer it needs is missing: the report says so instead of faking results
+            assert r.status == "layer-missing"
+            assert "not in this build" in html or "missing" in html
+
+
+@pytest.mark.slow
+def test_index_links_every_report_with_a_verdict_line(quick_build):
+    build, _, _ = quick_build
+    index = build.index.read_text(encoding="utf-8")
+    data = json.loads((build.out_dir / "index.json").read_text(encoding="utf-8"))
+    assert [e["name"] for e in data["reports"]] == [r.name for r in build.reports]
+    for r in build.reports:
+        assert f'href="{r.html.name}"' in index
+        assert r.line and r.line != "(the notebook emitted no summary)"
+    cert = build.report("certificate").summary
+    assert set(cert["verdicts"]) == {"paper-dob14", "paper-dob19"}
+    assert all(len(v) == 4 for v in cert["verdicts"].values())  # 2 tightenings x 2 lambda_r
+
+
+@pytest.mark.slow
+def test_audit_ledger_is_consistent(quick_build):
+    build, _, _ = quick_build
+    s = build.report("audit").summary
+    ledger = s["ledger"]
+    counts = s["counts"]
+    assert sum(counts.values()) == len(ledger)
+    for v in ("reproduced", "refuted", "ambiguous", "not checkable"):
+        assert counts[v] == sum(1 for x in ledger if x["verdict"] == v)
+    # every ambiguous claim names its readings; the summary line carries the counts
+    assert all(x["readings"] for x in ledger if x["verdict"] == "ambiguous")
+    assert f"{counts['refuted']} refuted" in s["line"]
+    by_claim = {x["claim"]: x["verdict"] for x in ledger}
+    # claims whose verdict the toolkit computes independently of the paper
+    b = [v for c, v in by_claim.items() if c.startswith("b = a/ρ")]
+    assert b == ["refuted"]  # 0.13 / 0.0267 = 4.8689, printed 4.8598
+    eta = [v for c, v in by_claim.items() if c.startswith("the disturbance (33) is bounded")]
+    assert eta == ["refuted"]  # sup |d_v| of (33) exceeds 0.0042
+
+
+# --------------------------------------------------------------------------- builder behaviour
+def test_parameters_are_injected(tmp_path):
+    nbd = tmp_path / "nb"
+    _write(nbd, "tiny", GOOD)
+    b = build_reports("paper-dob19", out_dir=tmp_path / "out", quick=True, notebooks_dir=nbd)
+    r = b.report("tiny")
+    assert r.summary["quick"] is True and r.summary["duration"] == 10.0
+    assert r.summary["names"] == ["paper-dob19"]
+    html = r.html.read_text(encoding="utf-8")
+    assert "Computed section" in html and "QUICK = True" in html
+    assert IMG.search(html)
+    b2 = build_reports(None, out_dir=tmp_path / "out", notebooks_dir=nbd, duration=5.0)
+    assert b2.report("tiny").summary["names"] == ["paper-dob14", "paper-dob19"]
+    assert b2.report("tiny").summary["duration"] == 5.0
+
+
+def test_broken_notebook_fails_naming_notebook_and_cell(tmp_path):
+    nbd = tmp_path / "nb"
+    _write(nbd, "tiny", GOOD)
+    _write(nbd, "broken", BROKEN)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "index.html").write_text("previous build", encoding="utf-8")
+    with pytest.raises(ReportError) as ei:
+        build_reports(None, notebooks=["tiny", "broken"], out_dir=out, quick=True,
+                      notebooks_dir=nbd)
+    msg = str(ei.value)
+    assert "'broken'" in msg and "cell 2 of broken.py" in msg, msg
+    assert "ValueError" in msg and "deliberate failure" in msg
+    assert "\n" not in msg
+    # nothing half-written: the report that did build is not moved in, the old index stays
+    assert sorted(p.name for p in out.iterdir()) == ["index.html"]
+    assert (out / "index.html").read_text(encoding="utf-8") == "previous build"
+
+
+def test_cli_exit_codes(tmp_path, capsys):
+    nbd = tmp_path / "nb"
+    _write(nbd, "broken", BROKEN)
+    _write(nbd, "tiny", GOOD)
+    out = tmp_path / "out"
+    assert main(["report", "--notebooks-dir", str(nbd), "--notebook", "broken", "--out", str(out),
+                 "-q"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: notebook 'broken' failed in cell 2")
+    assert len(err.strip().splitlines()) == 1
+    assert main(["report", "--preset", "no-such-preset", "--out", str(out)]) == 2
+    assert main(["report", "--notebooks-dir", str(nbd), "--notebook", "nope", "--out",
+                 str(out)]) == 2
+    assert main(["report", "--scenario", str(tmp_path / "missing.toml"), "--out", str(out)]) == 2
+    assert not out.exists() or not any(out.glob("*.html"))
+    assert main(["report", "--notebooks-dir", str(nbd), "--notebook", "tiny", "--out", str(out),
+                 "--quick", "--preset", "paper-dob14"]) == 0
+    cap = capsys.readouterr()
+    assert "tiny ok: ['paper-dob14']" in cap.out
+    assert "[1/1] tiny" in cap.err  # progress on stderr
+    assert (out / "tiny.html").exists() and (out / "index.html").exists()
+
+
+def test_unknown_notebook_and_missing_dir(tmp_path):
+    with pytest.raises(OptionError):
+        build_reports(None, notebooks=["no-such-report"], out_dir=tmp_path)
+    with pytest.raises(ReportError, match="does not exist"):
+        build_reports(None, out_dir=tmp_path, notebooks_dir=tmp_path / "missing")
+
+
+def test_default_notebooks_are_percent_scripts():
+    d = default_notebooks_dir()
+    for name in ("certificate", "reproduction", "audit", "design", "properties"):
+        p = d / f"{name}.py"
+        assert p.exists(), f"notebooks/{name}.py is missing"
+        text = p.read_text(encoding="utf-8")
+        assert "# %%" in text and 'tags=["parameters"]' in text
