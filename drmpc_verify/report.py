@@ -53,9 +53,11 @@ __all__ = [
     "emit_summary",
     "md",
     "md_table",
+    "md_escape",
     "fmt",
     "layer_status",
     "load_scenarios",
+    "cached_simulate",
 ]
 
 #: The reports, in build order: name -> (title, what it shows).
@@ -475,6 +477,9 @@ def build_reports(scenario_or_preset: Any = None, notebooks: Sequence[str] | Non
         }
         work = tmp / "work"
         work.mkdir()
+        cache = work / "cache"
+        cache.mkdir()
+        params["CACHE_DIR"] = str(cache)  # closed-loop runs shared by the notebooks of a build
         built: list[tuple[str, str, Path, dict[str, Any], float, int, int]] = []
         for k, name in enumerate(names, start=1):
             title = NOTEBOOKS.get(name, (name, ""))[0]
@@ -514,7 +519,8 @@ def build_reports(scenario_or_preset: Any = None, notebooks: Sequence[str] | Non
     say(f"built {len(results)} report(s) in {total:.1f} s: {out / 'index.html'}")
     return ReportBuild(out_dir=out, index=out / "index.html", reports=tuple(results),
                        seconds=total, quick=bool(quick), source=label,
-                       parameters={k: v for k, v in params.items() if k != "SCENARIO_FILES"})
+                       parameters={k: v for k, v in params.items()
+                                   if k not in ("SCENARIO_FILES", "CACHE_DIR")})
 
 
 # =========================================================================== notebook helpers
@@ -564,11 +570,31 @@ def fmt(x: Any, digits: int = 4) -> str:
     return f"{xf:.{max(digits - 1, 1)}e}"
 
 
+def md_escape(text: str) -> str:
+    """Escape Markdown emphasis (``_``, ``*``) and ``|`` outside backtick code spans.
+
+    Formulas such as ``p_rf(t_{k+1})`` then render as written instead of in italics.
+    """
+    parts = str(text).split("`")
+    for i in range(0, len(parts), 2):  # even parts are outside code spans
+        parts[i] = (parts[i].replace("\\", "\\\\").replace("_", "\\_").replace("*", "\\*")
+                    .replace("|", "\\|"))
+    if len(parts) % 2 == 0:  # unbalanced backtick: escape it too
+        return "\\`".join(parts)
+    out = []
+    for i, p in enumerate(parts):
+        out.append(p if i % 2 == 0 else "`" + p.replace("|", "\\|") + "`")
+    return "".join(out)
+
+
 def md_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    """A Markdown table; cells are formatted with :func:`fmt` and ``|`` is escaped."""
+    """A Markdown table; cells are formatted with :func:`fmt` and escaped with :func:`md_escape`.
+
+    ``<br>`` in a cell is kept (a line break inside the cell).
+    """
     def cell(v: Any) -> str:
         s = fmt(v) if not isinstance(v, str) else v
-        return s.replace("|", "\\|").replace("\n", " ")
+        return md_escape(s).replace("\n", " ")
 
     out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     out += ["| " + " | ".join(cell(v) for v in r) + " |" for r in rows]
@@ -576,17 +602,27 @@ def md_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
 
 
 def layer_status(*modules: str) -> tuple[bool, list[str]]:
-    """``(all present, missing)`` for dotted module names such as ``"drmpc_verify.sim"``."""
-    import importlib.util
+    """``(all present, missing)`` for layers named ``"pkg.module"`` or ``"pkg.module:attr"``.
+
+    A layer counts as present only when the module imports and (with ``:attr``) defines the
+    attribute: an empty folder (a namespace package) or a half-written module is missing.
+    Each missing entry is returned with the reason, e.g. ``"drmpc_verify.sim:simulate (no
+    attribute simulate)"``.
+    """
+    import importlib
 
     missing = []
     for m in modules:
+        mod, _, attr = m.partition(":")
         try:
-            spec = importlib.util.find_spec(m)
-        except (ModuleNotFoundError, ValueError):
-            spec = None
-        if spec is None:
-            missing.append(m)
+            obj = importlib.import_module(mod)
+        except Exception as exc:  # not there, or not importable yet
+            missing.append(f"{m} ({type(exc).__name__}: {_one_line(str(exc))[:80]})")
+            continue
+        if getattr(obj, "__file__", None) is None:
+            missing.append(f"{m} (an empty package)")
+        elif attr and not hasattr(obj, attr):
+            missing.append(f"{m} (no attribute {attr})")
     return (not missing, missing)
 
 
@@ -597,3 +633,37 @@ def load_scenarios(files: Mapping[str, str] | None) -> dict[str, Scenario]:
     if files:
         return {name: load_scenario(p) for name, p in files.items()}
     return {name: preset(name) for name in preset_names()}
+
+
+def cached_simulate(scenario: Scenario, cache_dir: str | Path | None = None, **kwargs: Any) -> Any:
+    """:func:`drmpc_verify.sim.simulate` with results shared between the notebooks of one build.
+
+    The key is the scenario's digest and the keyword arguments; results are pickled into
+    ``cache_dir`` (the build's private work folder, deleted with it).  Without a cache folder,
+    or when a result cannot be pickled, this is plain ``simulate``.
+    """
+    import hashlib
+    import pickle
+
+    from .sim import simulate
+
+    if cache_dir is None:
+        return simulate(scenario, **kwargs)
+    key = hashlib.sha256(json.dumps({"scenario": scenario.digest(),
+                                     "kwargs": {k: repr(v) for k, v in sorted(kwargs.items())}},
+                                    sort_keys=True).encode()).hexdigest()[:32]
+    path = Path(cache_dir) / f"sim-{key}.pkl"
+    if path.exists():
+        try:
+            with open(path, "rb") as fh:
+                return pickle.load(fh)
+        except Exception:  # a corrupt cache entry: recompute
+            pass
+    res = simulate(scenario, **kwargs)
+    try:
+        from .io import atomic_write_bytes
+
+        atomic_write_bytes(path, pickle.dumps(res))
+    except Exception:  # not picklable: no sharing, same result
+        pass
+    return res

@@ -37,6 +37,7 @@ SCENARIO_FILES = {}
 SOURCE = "presets"
 QUICK = False
 DURATION = None
+CACHE_DIR = None
 
 # %% tags=["remove-input"]
 import math
@@ -135,7 +136,7 @@ Lp = np.asarray(sc19.observer.printed_L)
 ev_p = np.sort(np.linalg.eigvals(obs19.W - np.outer(Lp, obs19.C)).real)
 rd_chk = {c.id: c for c in C19.checks}
 claim(S, f"placing the poles of W − LC at {[p.real for p in sc19.observer.poles]} yields "
-         f"L = {list(Lp)}", "Sec. VI",
+         f"L = {[float(x) for x in Lp]}", "Sec. VI",
       f"Ackermann placement gives L = [{', '.join(f'{x:.7f}' for x in obs19.L)}]; the printed L "
       f"is it rounded to 4 decimals (max deviation "
       f"{float(np.max(np.abs(Lp - obs19.L))):.2e}). With the printed, rounded L the poles move to "
@@ -526,8 +527,9 @@ for name in PAPER:
     claim(S, f"Remark 2 for `{name}`: (26) guarantees that the applied input (30) is in U "
              "(offline, every admissible state)", "Remark 2, (26), (30)", "; ".join(ev), v, rd_)
 
-HAVE_SIM, MISSING_SIM = layer_status("drmpc_verify.sim")
-HAVE_MON, MISSING_MON = layer_status("drmpc_verify.monitors")
+HAVE_SIM, MISSING_SIM = layer_status("drmpc_verify.sim:simulate")
+HAVE_MON, MISSING_MON = layer_status("drmpc_verify.monitors:monitor",
+                                    "drmpc_verify.sim:simulate")
 SIM_RUNS = {}
 if not HAVE_MON:
     for text, where in (("(34): ‖ξ_f(t_{k+1}) − ξ̃*(t_{k+1}|t_k)‖ ≤ e^{aδ} ∫ ‖e_dv‖ along the "

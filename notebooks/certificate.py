@@ -29,6 +29,7 @@ SCENARIO_FILES = {}  # name -> scenario TOML; empty: every preset
 SOURCE = "presets"
 QUICK = False
 DURATION = None
+CACHE_DIR = None
 
 # %% tags=["remove-input"]
 import warnings

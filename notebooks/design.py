@@ -23,13 +23,14 @@ SCENARIO_FILES = {}
 SOURCE = "presets"
 QUICK = False
 DURATION = None
+CACHE_DIR = None
 
 # %% tags=["remove-input"]
 from IPython.display import display
 
 from drmpc_verify.report import emit_summary, layer_status, load_scenarios, md
 
-LAYER_OK, MISSING = layer_status("drmpc_verify.design")
+LAYER_OK, MISSING = layer_status("drmpc_verify.design:design")
 SCENARIOS = load_scenarios(SCENARIO_FILES)
 if not LAYER_OK:
     display(md(f"**The design layer ({', '.join(MISSING)}) is not in this build of the toolkit**: "

@@ -24,13 +24,15 @@ SCENARIO_FILES = {}
 SOURCE = "presets"
 QUICK = False
 DURATION = None
+CACHE_DIR = None
 
 # %% tags=["remove-input"]
 from IPython.display import display
 
 from drmpc_verify.report import emit_summary, layer_status, load_scenarios, md
 
-LAYER_OK, MISSING = layer_status("drmpc_verify.monitors", "drmpc_verify.sim")
+LAYER_OK, MISSING = layer_status("drmpc_verify.monitors:monitor",
+                                 "drmpc_verify.sim:simulate")
 SCENARIOS = load_scenarios(SCENARIO_FILES)
 if not LAYER_OK:
     display(md(f"**The falsification layer ({', '.join(MISSING)}) is not in this build of the "
