@@ -1,0 +1,17 @@
+"""Problem 1 (Sec. IV-C) in CasADi, and the robust / min-max baselines of Sec. VI.
+
+* :mod:`.transcription` -- exact discretisation of (7)/(25), quadrature of (10);
+* :mod:`.problem` -- Problem 1 (23)-(28) and the robust baseline as stage problems;
+* :mod:`.minmax` -- the min-max baseline (scenario epigraph program);
+* :mod:`.ssn` -- the warm-started Newton solver of the ``"fast"`` configuration;
+* :mod:`.backends` -- the ``nlpsol`` configurations (IPOPT, fatrop, sqpmethod);
+* :mod:`.ocp` -- :func:`build_ocp`, :class:`OCP`, :class:`OCPSolution`.
+
+CasADi is imported only when an OCP is built.
+"""
+
+from __future__ import annotations
+
+from .ocp import CONTROLLERS, OCP, SOLVERS, OCPSolution, build_ocp
+
+__all__ = ["CONTROLLERS", "SOLVERS", "OCP", "OCPSolution", "build_ocp"]

@@ -1,0 +1,79 @@
+"""Compile small CasADi functions to C once and cache the shared objects.
+
+CasADi's own ``jit`` recompiles on every construction.  Here a function's C source
+(CasADi code generation) is hashed and the shared object is kept in a cache
+directory, so repeated builds (tests, parameter sweeps, the benchmark) pay the
+compiler once.
+
+Cache directory: ``$DRMPC_VERIFY_CACHE`` if set, else
+``$XDG_CACHE_HOME/drmpc_verify`` (default ``~/.cache/drmpc_verify``), sub-folder
+``casadi-<version>``.  Deleting it is always safe.  If no C compiler is found, or
+compilation fails, the uncompiled function is returned (same results, slower)
+and :func:`compile_function` says so in its second return value.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any
+
+__all__ = ["cache_dir", "compile_function"]
+
+
+def cache_dir() -> Path:
+    import casadi as ca
+
+    root = os.environ.get("DRMPC_VERIFY_CACHE")
+    if root:
+        base = Path(root)
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        base = (Path(xdg) if xdg else Path.home() / ".cache") / "drmpc_verify"
+    return base / f"casadi-{ca.__version__}"
+
+
+def compile_function(fun: Any, *, enable: bool = True, flags: tuple[str, ...] = ("-O2",)
+                     ) -> tuple[Any, str]:
+    """Return ``(function, how)``: a compiled-and-loaded copy of ``fun`` or ``fun`` itself.
+
+    ``how`` is ``"cached"``, ``"compiled"``, ``"disabled"`` or ``"unavailable: <reason>"``.
+    """
+    import casadi as ca
+
+    if not enable:
+        return fun, "disabled"
+    cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+    if cc is None:
+        return fun, "unavailable: no C compiler on PATH"
+    name = fun.name()
+    gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+    gen.add(fun)
+    src = gen.dump()
+    key = hashlib.sha256((src + "|" + " ".join(flags)).encode()).hexdigest()[:24]
+    d = cache_dir()
+    so = d / f"{name}_{key}.so"
+    how = "cached"
+    if not so.exists():
+        how = "compiled"
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=d) as tmp:
+                c_file = Path(tmp) / f"{name}.c"
+                c_file.write_text(src)
+                out = Path(tmp) / f"{name}.so"
+                proc = subprocess.run([cc, *flags, "-fPIC", "-shared", str(c_file), "-o", str(out),
+                                       "-lm"], capture_output=True, text=True)
+                if proc.returncode != 0:
+                    return fun, f"unavailable: compiler failed ({proc.stderr.strip()[:200]})"
+                os.replace(out, so)  # atomic: a concurrent builder sees all or nothing
+        except OSError as exc:
+            return fun, f"unavailable: {exc}"
+    try:
+        return ca.external(name, str(so)), how
+    except RuntimeError as exc:
+        return fun, f"unavailable: loading failed ({str(exc)[:200]})"

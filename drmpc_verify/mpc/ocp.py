@@ -1,0 +1,571 @@
+"""Problem 1 and the baselines as reusable solver objects: :func:`build_ocp`.
+
+An :class:`OCP` is built once per scenario (the expensive part: CasADi graphs,
+solver construction, the compiled Newton blocks) and solved at every sampling
+instant with ``solve(xi0, t, warm)``; ``xi0 = xi_f(t_k)`` (24) and the reference
+pose ``xi_r(t_k)`` (closed form of (1), from ``t``) are the only parameters.
+
+Controllers (``controller=``), all with the scenario's ``T``, ``delta``, ``P``, ``Q``:
+
+* ``"drmpc"`` and ``"nominal"``: Problem 1 (23)-(28), see :mod:`.problem`; the two
+  differ only in the applied input (compensation (30) or none), which is the
+  simulator's business.
+* ``"robust"``: restricted-constraint robust MPC in the spirit of [34], see
+  :func:`drmpc_verify.mpc.problem.robust_problem`.
+* ``"minmax"``: scenario min-max MPC in the spirit of [35], see :mod:`.minmax`.
+
+Solvers (``solver=``):
+
+* ``"fast"`` (default): cold solves (no previous optimum) by IPOPT ``tol 1e-10``;
+  warm solves by the semi-smooth Newton method of :mod:`.ssn` from the shifted
+  previous primal-dual solution, converged to ``1e-10`` in the KKT residual; if
+  Newton does not converge, IPOPT (warm, ``tol 1e-10``) from the same guess, and
+  the step is labelled ``method="ipopt-fallback"``.  For ``"minmax"`` (not a chain
+  problem) ``"fast"`` means warm-started IPOPT.
+* ``"ipopt"``: warm-started IPOPT (the plain configuration of the comparison).
+* ``"fatrop"``: fatrop with OCP structure detection (also for the cold solve).
+* ``"sqp"``: ``sqpmethod`` + ``hpipm`` (``qrqp`` for min-max); cold solves by IPOPT
+  (SQP from a cold start at ``t_0`` is not reliable here).
+
+See :mod:`.backends` for every option.  Nothing raises on a failed solve: the
+returned :class:`OCPSolution` carries ``success``, ``status``, ``iterations`` and
+``solve_time`` as read from the solver.
+
+Warm start (``warm=`` a previous :class:`OCPSolution` at ``t - delta``): inputs,
+states and all multipliers shifted by one step; the new last input is the terminal
+controller (13) at the previous predicted ``x_N`` and the new ``x_N`` its nominal
+successor; ``x_0`` is set to the measured state.  The same shift gives the
+candidate (31) (:meth:`OCP.candidate`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .. import model
+from ..errors import OptionError
+from ..terminal import terminal_control, tightened_index
+from .backends import make_fatrop, make_ipopt, make_sqp, quiet_stdout
+from .problem import StageProblem, TranscriptionOptions, problem1, robust_problem
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
+    from ..terminal import Problem1Constants
+
+__all__ = ["CONTROLLERS", "SOLVERS", "OCPSolution", "OCP", "build_ocp"]
+
+CONTROLLERS = ("drmpc", "nominal", "robust", "minmax")
+SOLVERS = ("fast", "ipopt", "fatrop", "sqp")
+
+
+def _ro(a: Any) -> np.ndarray:
+    out = np.array(a, dtype=float)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class OCPSolution:
+    """One solve of the OCP at time ``t`` from state ``xi0``.
+
+    Attributes
+    ----------
+    t : float
+        ``t_k``.
+    xi0 : (3,) ndarray
+        ``xi_f(t_k)``, the initial state (24).
+    u : (N, 2) ndarray
+        Input sequence ``u~(t_k + j delta | t_k)`` (29), piecewise constant.
+    xi : (N+1, 3) ndarray
+        Predicted nominal states at the grid nodes (multiple-shooting nodes; for
+        min-max the ``d = 0`` scenario under the common first input and that
+        scenario's later inputs).
+    p_rf : (N+1, 2) ndarray
+        Predicted body-frame tracking error (4) at the grid nodes.
+    J : float
+        Cost (10) of this solution, unscaled (``V(t_k) = J*`` when ``success``;
+        for min-max the worst-case scenario cost ``gamma``).
+    status, success, iterations, solve_time
+        As read from the solver (``solve_time`` in seconds, wall clock).
+    method : str
+        ``"newton"``, ``"ipopt-cold"``, ``"ipopt-fallback"``, ``"ipopt"``, ``"fatrop"``,
+        ``"sqp"`` or ``"candidate(31)"`` (not a solve: the shifted previous plan).
+    margins : dict
+        ``"input"`` (N,): ``1 - index`` of the controller's input set (tightened
+        set (26) for Problem 1, ``U`` for the baselines); ``"state"`` (N,):
+        ``r T/(j delta) - ||p_rf(t_k + j delta)||``, ``j = 1..N`` (Problem 1 only,
+        else ``None``); ``"terminal"``: terminal radius minus ``||p_rf(t_k + T)||``.
+        Non-negative means satisfied (metres for state and terminal).
+    warm_data : dict
+        Opaque primal-dual data for warm starts.
+    """
+
+    t: float
+    xi0: np.ndarray
+    u: np.ndarray
+    xi: np.ndarray
+    p_rf: np.ndarray
+    J: float
+    status: str
+    success: bool
+    iterations: int
+    solve_time: float
+    method: str
+    margins: dict[str, Any]
+    warm_data: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @property
+    def u0(self) -> np.ndarray:
+        """The first input ``u~*(t_k | t_k)``."""
+        return self.u[0]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe summary (no warm-start data)."""
+        m = {k: (None if v is None else (float(v) if np.ndim(v) == 0 else np.asarray(v).tolist()))
+             for k, v in self.margins.items()}
+        return {"t": self.t, "xi0": self.xi0.tolist(), "u": self.u.tolist(), "xi": self.xi.tolist(),
+                "p_rf": self.p_rf.tolist(), "J": self.J, "status": self.status,
+                "success": self.success, "iterations": self.iterations,
+                "solve_time": self.solve_time, "method": self.method, "margins": m}
+
+
+class OCP:
+    """A built OCP; use :func:`build_ocp`."""
+
+    def __init__(self, scenario: Scenario, constants: Problem1Constants, *, controller: str,
+                 solver: str, options: TranscriptionOptions, compile: bool = True,
+                 newton_tol: float = 1e-10, newton_max_iter: int = 10,
+                 minmax_scenarios: tuple[float, ...] | None = None) -> None:
+        if controller not in CONTROLLERS:
+            raise OptionError("controller", controller, list(CONTROLLERS))
+        if solver not in SOLVERS:
+            raise OptionError("solver", solver, list(SOLVERS))
+        t_build = time.perf_counter()
+        self.scenario = scenario
+        self.constants = constants
+        self.controller = controller
+        self.solver = solver
+        self.options = options
+        self.N = scenario.horizon.N
+        self.delta = scenario.horizon.delta
+        self.T = scenario.horizon.T
+        sc = scenario
+        self._a, self._rho = sc.robot.a, sc.robot.rho
+        self._vr, self._wr = sc.reference.vr, sc.reference.wr
+        self._k1, self._k2 = sc.terminal.k1, sc.terminal.k2
+        self._pose_r0 = np.array(sc.reference.pose0, dtype=float)
+        self.kind = "minmax" if controller == "minmax" else "chain"
+        self.newton = None
+        self.compiled = "n/a"
+        if self.kind == "chain":
+            self._build_chain(compile, newton_tol, newton_max_iter)
+        else:
+            self._build_minmax(minmax_scenarios)
+        self.build_time = time.perf_counter() - t_build
+
+    # ------------------------------------------------------------------ construction
+    def _build_chain(self, compile: bool, tol: float, max_iter: int) -> None:
+        import casadi as ca
+
+        if self.controller in ("drmpc", "nominal"):
+            prob = problem1(self.scenario, self.constants, self.options)
+        else:
+            prob = robust_problem(self.scenario, self.constants, self.options)
+        self.prob: StageProblem = prob
+        self.info = dict(prob.info)
+        self._gap_sign = -1.0 if self.solver == "sqp" else 1.0
+        nlp, meta = prob.nlp(gap_sign=self._gap_sign)
+        self._meta = meta
+        self._nw = nlp["x"].shape[0]
+        self._ng = nlp["g"].shape[0]
+        self._cold = None
+        self._warm_solver = None
+        if self.solver == "fatrop":
+            self._cold = make_fatrop(nlp, meta["equality"], name="fatrop_cold")
+            self._warm_solver = self._cold
+        else:
+            self._cold = make_ipopt(nlp, "cold", name="ipopt_cold")
+            if self.solver == "ipopt":
+                self._warm_solver = make_ipopt(nlp, "warm", name="ipopt_warm")
+            elif self.solver == "sqp":
+                self._warm_solver = make_sqp(nlp, structured=True)
+            else:  # fast
+                from .ssn import NewtonSolver
+
+                self._warm_solver = make_ipopt(nlp, "warm", tol=1e-10, name="ipopt_fallback")
+                self.newton = NewtonSolver(prob, compile=compile, tol=tol, max_iter=max_iter)
+                self.compiled = self.newton.compiled
+        # rollout: (xi0, xr, U[2xN]) -> (X[3xN+1], J, H[nh x N], hN)
+        xi0 = ca.SX.sym("xi0", 3)
+        xr = ca.SX.sym("xr", 3)
+        U = ca.SX.sym("U", 2, self.N)
+        X = [xi0]
+        J = 0
+        Hs = []
+        for j in range(self.N):
+            F, L, h = prob.stage(X[-1], U[:, j], xr, float(j * self.delta))
+            X.append(F)
+            J += L
+            Hs.append(h)
+        LN, hN = prob.terminal(X[-1], xr)
+        self._rollout = ca.Function("rollout", [xi0, xr, U],
+                                    [ca.horzcat(*X), J + LN, ca.horzcat(*Hs), hN])
+
+    def _build_minmax(self, scenarios: tuple[float, ...] | None) -> None:
+        from .minmax import minmax_problem
+
+        mm = minmax_problem(self.scenario, self.constants, self.options, scenarios)
+        self.mm = mm
+        self.info = dict(mm.info)
+        self._cold = None
+        if self.solver == "fatrop":
+            self._cold = make_fatrop(mm.nlp, [], structured=False, name="fatrop_mm")
+            self._warm_solver = self._cold
+        else:
+            self._cold = make_ipopt(mm.nlp, "cold", name="ipopt_cold_mm")
+            if self.solver == "sqp":
+                self._warm_solver = make_sqp(mm.nlp, structured=False, name="sqp_mm")
+            else:  # fast and ipopt
+                self._warm_solver = make_ipopt(mm.nlp, "warm", name="ipopt_warm_mm")
+
+    # ------------------------------------------------------------------ helpers
+    def reference(self, t: float) -> np.ndarray:
+        """``xi_r(t)`` (closed form of (1))."""
+        return model.reference_pose(float(t), self._pose_r0, self._vr, self._wr)
+
+    def _p_rf(self, xi: np.ndarray, t: float) -> np.ndarray:
+        times = t + np.arange(xi.shape[0]) * self.delta
+        ref = model.reference_pose(times, self._pose_r0, self._vr, self._wr)
+        p, _ = model.tracking_error(xi, ref, "body")
+        return p
+
+    def _terminal_input(self, xN: np.ndarray, t_end: float) -> np.ndarray:
+        """Terminal controller (13) at the predicted end state, reference at ``t_end``."""
+        ref = model.reference_pose(t_end, self._pose_r0, self._vr, self._wr)
+        p, th = model.tracking_error(xN, ref, "body")
+        return terminal_control(p, th, self._k1, self._k2, self._vr, self._rho)
+
+    def input_index(self, u: np.ndarray) -> np.ndarray:
+        """Index of the controller's own input set (<= 1 inside)."""
+        if self.controller in ("drmpc", "nominal"):
+            c = self.constants
+            return tightened_index(u, self._a, self._rho, c.varrho, c.tightening)
+        return model.constraint_index(u, self._a, self._rho)
+
+    def _margins(self, u: np.ndarray, p: np.ndarray) -> dict[str, Any]:
+        nrm = np.linalg.norm(p, axis=1)
+        m: dict[str, Any] = {"input": _ro(1.0 - self.input_index(u))}
+        if self.controller in ("drmpc", "nominal"):
+            j = np.arange(1, self.N + 1)
+            m["state"] = _ro(self.constants.r * self.T / (j * self.delta) - nrm[1:])
+            m["terminal"] = float(self.constants.eps - nrm[-1])
+        else:
+            m["state"] = None
+            m["terminal"] = float(self.info["terminal_radius"] - nrm[-1])
+        return m
+
+    # ------------------------------------------------------------------ evaluation
+    def evaluate(self, xi0: Any, t: float, u_seq: Any) -> tuple[float, dict[str, Any]]:
+        """Cost (10) and margins of (26)-(28) of any input sequence, same discretisation.
+
+        Parameters
+        ----------
+        xi0 : (3,) array_like
+            Initial state ``xi_f(t)``.
+        t : float
+            Time of the prediction (the reference is taken at ``t + j delta``).
+        u_seq : (N, 2) array_like
+
+        Returns
+        -------
+        J : float
+            Unscaled cost of the nominal prediction (for min-max: the maximum over
+            the scenarios of the cost with ``u_seq`` applied open loop in each).
+        margins : dict
+            As :attr:`OCPSolution.margins`, computed on the nominal (``d = 0``)
+            prediction (for min-max, the minimum over the scenarios).
+        """
+        J, margins, _ = self._evaluate(xi0, t, u_seq)
+        return J, margins
+
+    def _evaluate(self, xi0: Any, t: float, u_seq: Any) -> tuple[float, dict[str, Any], np.ndarray]:
+        xi0 = np.asarray(xi0, dtype=float).reshape(3)
+        U = np.asarray(u_seq, dtype=float)
+        if U.shape != (self.N, 2):
+            raise OptionError("u_seq.shape", U.shape, f"({self.N}, 2)")
+        xr = self.reference(t)
+        if self.kind == "chain":
+            X, J, _, _ = self._rollout(xi0, xr, U.T)
+            xi = np.array(X.full()).T
+            p = self._p_rf(xi, t)
+            return float(J), self._margins(U, p), xi
+        Js, margins_list, xi_nom = [], [], None
+        for d in self.mm.scenarios:
+            X, J, _ = self.mm.rollout(xi0, xr, U.T, d)
+            xi = np.array(X.full()).T
+            p = self._p_rf(xi, t)
+            Js.append(float(J))
+            margins_list.append(self._margins(U, p))
+            if d == 0.0 or xi_nom is None:
+                xi_nom = xi
+        m = {"input": margins_list[0]["input"], "state": None,
+             "terminal": float(min(ml["terminal"] for ml in margins_list))}
+        return max(Js), m, xi_nom  # type: ignore[return-value]
+
+    # ------------------------------------------------------------------ candidate (31)
+    def candidate(self, prev: OCPSolution) -> np.ndarray:
+        """Candidate (31) at ``prev.t + delta``: the tail of ``prev.u`` then (13).
+
+        The last piece is the terminal controller (13) evaluated at the previous
+        predicted terminal state ``xi~(t_k + T | t_k)`` and held over
+        ``[t_k + T, t_{k+1} + T)``.
+        """
+        u_last = self._terminal_input(prev.xi[-1], prev.t + self.T)
+        return np.vstack([prev.u[1:], u_last[None, :]])
+
+    def candidate_solution(self, prev: OCPSolution, xi0: Any, t: float, status: str) -> OCPSolution:
+        """The candidate (31) as a plan from the actual state (used when a solve fails)."""
+        u = self.candidate(prev)
+        J, margins, xi = self._evaluate(xi0, t, u)
+        p = self._p_rf(xi, t)
+        wd = self._shift(prev, np.asarray(xi0, dtype=float), t) if self.kind == "chain" else {}
+        if self.kind == "chain":
+            # the plan's own states are the rollout from the actual state
+            wd["Z"][:3, :] = xi[:-1].T
+            wd["Z"][3:, :] = u.T
+            wd["XN"] = xi[-1].copy()
+        else:
+            wd = self._shift_minmax(prev, np.asarray(xi0, dtype=float))
+        return OCPSolution(t=float(t), xi0=_ro(xi0), u=_ro(u), xi=_ro(xi), p_rf=_ro(p), J=float(J),
+                           status=status, success=False, iterations=0, solve_time=0.0,
+                           method="candidate(31)", margins=margins, warm_data=wd)
+
+    # ------------------------------------------------------------------ warm start data
+    def _shift(self, prev: OCPSolution, xi0: np.ndarray, t: float) -> dict[str, Any]:
+        wd = prev.warm_data
+        Z, XN = wd["Z"], wd["XN"]
+        LAM, MU, MUN = wd["LAM"], wd["MU"], wd["MUN"]
+        if abs(t - (prev.t + self.delta)) <= 1e-9 * max(1.0, abs(t)):
+            u_last = self._terminal_input(XN, prev.t + self.T)
+            X, _, _, _ = self._rollout(XN, self.reference(t), np.tile(u_last[:, None], (1, self.N)))
+            xN_new = np.array(X.full())[:, 1]
+            Zn = np.hstack([Z[:, 1:], np.r_[XN, u_last][:, None]])
+            XNn = xN_new
+            LAMn = np.hstack([LAM[:, 1:], LAM[:, -1:]])
+            MUn = np.hstack([MU[:, 1:], MU[:, -1:]])
+            MUNn = MUN.copy()
+        else:
+            Zn, XNn, LAMn, MUn, MUNn = Z.copy(), XN.copy(), LAM.copy(), MU.copy(), MUN.copy()
+        Zn = Zn.copy()
+        Zn[:3, 0] = xi0
+        return {"Z": Zn, "XN": np.array(XNn, dtype=float), "LAM": LAMn, "MU": MUn, "MUN": MUNn}
+
+    def _to_nlp(self, wd: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        meta = self._meta
+        w = np.r_[wd["Z"].T.ravel(), wd["XN"]]
+        lam = np.zeros(self._ng)
+        lam[meta["idx_x0"]] = wd["LAM"][:, 0]
+        lam[meta["idx_gap"]] = self._gap_sign * wd["LAM"][:, 1:].T
+        lam[meta["idx_h"]] = wd["MU"].T
+        lam[meta["idx_hN"]] = wd["MUN"]
+        return w, lam
+
+    def _from_nlp(self, w: np.ndarray, lam: np.ndarray) -> dict[str, Any]:
+        meta = self._meta
+        N = self.N
+        Z = w[:-3].reshape(N, 5).T.copy()
+        LAM = np.zeros((3, N + 1))
+        LAM[:, 0] = lam[meta["idx_x0"]]
+        LAM[:, 1:] = self._gap_sign * lam[meta["idx_gap"]].T
+        return {"Z": Z, "XN": w[-3:].copy(), "LAM": LAM, "MU": lam[meta["idx_h"]].T.copy(),
+                "MUN": lam[meta["idx_hN"]].copy()}
+
+    def _shift_minmax(self, prev: OCPSolution, xi0: np.ndarray) -> dict[str, Any]:
+        mm = self.mm
+        w = np.array(prev.warm_data.get("w", np.zeros(mm.n_w)), dtype=float).copy()
+        lam = np.array(prev.warm_data.get("lam_g", np.zeros(mm.lbg.size)), dtype=float)
+        wn = w.copy()
+        # common first input <- the d = 0 scenario's second input
+        s0 = mm.scenarios.index(0.0) if 0.0 in mm.scenarios else 0
+        if mm.N > 1:
+            wn[mm.idx_u0] = w[mm.idx_u[s0, 0]]
+        for s in range(len(mm.scenarios)):
+            if mm.N > 2:
+                wn[mm.idx_u[s, :-1].ravel()] = w[mm.idx_u[s, 1:].ravel()]
+            wn[mm.idx_x[s, :-1].ravel()] = w[mm.idx_x[s, 1:].ravel()]
+        return {"w": wn, "lam_g": lam}
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, xi0: Any, t: float, warm: OCPSolution | None = None) -> OCPSolution:
+        """Solve the OCP at time ``t`` from state ``xi0``.
+
+        Parameters
+        ----------
+        xi0 : (3,) array_like
+            Measured follower state ``xi_f(t_k)`` (24).
+        t : float
+            ``t_k``.
+        warm : OCPSolution, optional
+            Previous solution (normally at ``t - delta``), shifted as described in
+            the module docstring.  ``None``: cold solve.
+        """
+        xi0 = np.asarray(xi0, dtype=float).reshape(3)
+        if not np.all(np.isfinite(xi0)):
+            raise OptionError("xi0", xi0.tolist(), "a finite state")
+        t = float(t)
+        xr = self.reference(t)
+        if self.kind == "minmax":
+            return self._solve_minmax(xi0, t, xr, warm)
+        if warm is None:
+            w0 = np.zeros(self._nw)
+            for j in range(self.N + 1):
+                w0[5 * j:5 * j + 3] = xi0
+            return self._solve_nlp(self._cold, w0, np.zeros(self._ng), xi0, t, xr,
+                                   "fatrop" if self.solver == "fatrop" else "ipopt-cold")
+        wd = self._shift(warm, xi0, t)
+        if self.newton is not None:
+            res = self.newton.solve(wd["Z"], wd["XN"], wd["LAM"], wd["MU"], wd["MUN"], xi0, xr)
+            if res.converged:
+                wd2 = {"Z": res.Z, "XN": res.XN, "LAM": res.LAM, "MU": res.MU, "MUN": res.MUN}
+                xi = np.vstack([res.Z[:3].T, res.XN[None, :]])
+                u = res.Z[3:].T
+                p = self._p_rf(xi, t)
+                return OCPSolution(t=t, xi0=_ro(xi0), u=_ro(u), xi=_ro(xi), p_rf=_ro(p),
+                                   J=float(res.J), status="Newton: converged", success=True,
+                                   iterations=res.iterations, solve_time=res.solve_time,
+                                   method="newton", margins=self._margins(u, p), warm_data=wd2)
+            w0, lam0 = self._to_nlp(wd)
+            sol = self._solve_nlp(self._warm_solver, w0, lam0, xi0, t, xr, "ipopt-fallback")
+            return OCPSolution(t=t, xi0=sol.xi0, u=sol.u, xi=sol.xi, p_rf=sol.p_rf, J=sol.J,
+                               status=f"Newton: {res.status}; IPOPT: {sol.status}",
+                               success=sol.success, iterations=res.iterations + sol.iterations,
+                               solve_time=res.solve_time + sol.solve_time, method=sol.method,
+                               margins=sol.margins, warm_data=sol.warm_data)
+        w0, lam0 = self._to_nlp(wd)
+        return self._solve_nlp(self._warm_solver, w0, lam0, xi0, t, xr, self.solver)
+
+    def _call(self, solver: Any, **kw: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+        if self.solver in ("fatrop", "sqp"):
+            with quiet_stdout():
+                out = solver(**kw)
+        else:
+            out = solver(**kw)
+        return out, solver.stats()
+
+    def _solve_nlp(self, solver: Any, w0: np.ndarray, lam0: np.ndarray, xi0: np.ndarray, t: float,
+                   xr: np.ndarray, method: str) -> OCPSolution:
+        meta = self._meta
+        t0 = time.perf_counter()
+        out, st = self._call(solver, x0=w0, p=np.r_[xi0, xr], lbg=meta["lbg"], ubg=meta["ubg"],
+                             lam_g0=lam0, lam_x0=np.zeros(self._nw))
+        wall = time.perf_counter() - t0
+        w = np.array(out["x"]).ravel()
+        lam = np.array(out["lam_g"]).ravel()
+        wd = self._from_nlp(w, lam)
+        xi = np.vstack([wd["Z"][:3].T, wd["XN"][None, :]])
+        u = wd["Z"][3:].T
+        p = self._p_rf(xi, t)
+        ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(w)))
+        return OCPSolution(t=t, xi0=_ro(xi0), u=_ro(u), xi=_ro(xi), p_rf=_ro(p),
+                           J=float(out["f"]) / self.prob.sigma,
+                           status=str(st.get("return_status", "unknown")), success=ok,
+                           iterations=int(st.get("iter_count", -1)),
+                           solve_time=float(st.get("t_wall_total", wall)), method=method,
+                           margins=self._margins(u, p), warm_data=wd)
+
+    def _solve_minmax(self, xi0: np.ndarray, t: float, xr: np.ndarray,
+                      warm: OCPSolution | None) -> OCPSolution:
+        mm = self.mm
+        if warm is None:
+            w0 = np.zeros(mm.n_w)
+            w0[mm.idx_x.ravel()] = np.tile(xi0, mm.idx_x.size // 3)
+            lam0 = np.zeros(mm.lbg.size)
+            solver, method = self._cold, ("fatrop" if self.solver == "fatrop" else "ipopt-cold")
+        else:
+            wd = self._shift_minmax(warm, xi0)
+            w0, lam0 = wd["w"], wd["lam_g"]
+            solver, method = self._warm_solver, ("ipopt" if self.solver == "fast" else self.solver)
+        t0 = time.perf_counter()
+        out, st = self._call(solver, x0=w0, p=np.r_[xi0, xr], lbg=mm.lbg, ubg=mm.ubg, lam_g0=lam0,
+                             lam_x0=np.zeros(mm.n_w))
+        wall = time.perf_counter() - t0
+        w = np.array(out["x"]).ravel()
+        lam = np.array(out["lam_g"]).ravel()
+        s0 = mm.scenarios.index(0.0) if 0.0 in mm.scenarios else 0
+        u = np.vstack([w[mm.idx_u0][None, :], w[mm.idx_u[s0].reshape(-1, 2)]]) if mm.N > 1 \
+            else w[mm.idx_u0][None, :]
+        xi = np.vstack([xi0[None, :], w[mm.idx_x[s0].reshape(-1, 3)]])
+        p = self._p_rf(xi, t)
+        margins = self._margins(u, p)
+        ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(w)))
+        return OCPSolution(t=t, xi0=_ro(xi0), u=_ro(u), xi=_ro(xi), p_rf=_ro(p),
+                           J=float(w[mm.idx_gamma]), status=str(st.get("return_status", "unknown")),
+                           success=ok, iterations=int(st.get("iter_count", -1)),
+                           solve_time=float(st.get("t_wall_total", wall)), method=method,
+                           margins=margins, warm_data={"w": w, "lam_g": lam})
+
+    # ------------------------------------------------------------------ description
+    def describe(self) -> dict[str, Any]:
+        """JSON-safe description for result metadata and reports."""
+        return {"controller": self.controller, "solver": self.solver, "N": self.N,
+                "delta": self.delta, "T": self.T, "transcription": self.options.to_dict(),
+                "constants": self.constants.to_dict(), "problem": _jsonable(self.info),
+                "compiled": self.compiled, "build_time_s": self.build_time}
+
+
+def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, (np.floating, np.integer)):
+            v = v.item()
+        out[k] = v
+    return out
+
+
+def build_ocp(scenario: Scenario, constants: Problem1Constants | None = None, *,
+              solver: str = "fast", controller: str = "drmpc", varrho: float | None = None,
+              eps: float | None = None, integrator: str = "exact", quadrature: str = "simpson",
+              substeps: int = 2, state_constraint: str = "grid", objective_scale: float = 100.0,
+              compile: bool = True, newton_tol: float = 1e-10, newton_max_iter: int = 10,
+              minmax_scenarios: tuple[float, ...] | None = None) -> OCP:
+    """Build the OCP of ``controller`` for ``scenario`` once; solve it many times.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    constants : Problem1Constants, optional
+        From :func:`drmpc_verify.terminal.problem1_constants`; computed from the
+        scenario (and ``varrho`` / ``eps`` overrides) when omitted.
+    solver : {"fast", "ipopt", "fatrop", "sqp"}
+    controller : {"drmpc", "nominal", "robust", "minmax"}
+    integrator, quadrature, substeps, state_constraint, objective_scale
+        Discretisation, see :mod:`drmpc_verify.mpc.transcription` and
+        :class:`~drmpc_verify.mpc.problem.TranscriptionOptions`.
+    compile : bool
+        Compile the Newton solver's stage blocks to C (cached).
+    newton_tol, newton_max_iter
+        Convergence test of the ``"fast"`` solver.
+    minmax_scenarios : tuple of float, optional
+        Disturbance scenarios of the min-max baseline (default ``(-eta, 0, eta)``).
+
+    Returns
+    -------
+    OCP
+    """
+    if controller not in CONTROLLERS:
+        raise OptionError("controller", controller, list(CONTROLLERS))
+    if solver not in SOLVERS:
+        raise OptionError("solver", solver, list(SOLVERS))
+    if constants is None:
+        from ..terminal import problem1_constants
+
+        constants = problem1_constants(scenario, varrho=varrho, eps=eps)
+    opts = TranscriptionOptions(integrator=integrator, quadrature=quadrature, substeps=substeps,
+                                state_constraint=state_constraint, objective_scale=objective_scale)
+    return OCP(scenario, constants, controller=controller, solver=solver, options=opts,
+               compile=compile, newton_tol=newton_tol, newton_max_iter=newton_max_iter,
+               minmax_scenarios=minmax_scenarios)

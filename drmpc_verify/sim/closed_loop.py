@@ -1,0 +1,263 @@
+"""The closed loop of Algorithm 1: :func:`simulate`.
+
+At every ``t_k = k delta`` (Algorithm 1, on-line stage):
+
+1. measure ``xi_f(t_k)``; ``dhat_v(t_k)`` from the observer state;
+2. solve the OCP of the controller from ``xi_f(t_k)`` (warm-started from the plan
+   of ``t_{k-1}``);
+3. if the solve failed: apply the candidate (31) built from the previous plan (the
+   step is flagged ``candidate_applied`` and keeps the solver's status); if there is
+   no previous plan (``k = 0``) the run stops cleanly (``termination`` says why);
+   nothing is relaxed and nothing is dropped;
+4. apply ``u = u*(t_k|t_k) - [dhat_v(t_k), 0]`` (30) for ``"drmpc"``, ``u = u*`` for the
+   other controllers, held over ``[t_k, t_{k+1})``, to the true follower (3) with the
+   disturbance and to the observer (see :mod:`drmpc_verify.sim.plant`);
+5. record everything (:class:`~drmpc_verify.sim.result.SimulationResult`).
+
+Algorithm 1, step 1: ``z(t_0) = -q(xi_f(t_0))``, so ``dhat_v(t_0) = 0``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .. import __version__, model
+from ..errors import OptionError, ScenarioError
+from ..terminal import tightened_index
+from .result import SCHEMA, SimulationResult
+
+if TYPE_CHECKING:
+    from ..disturbance import Signal
+    from ..scenario import Scenario
+
+__all__ = ["simulate", "steps_for"]
+
+
+def steps_for(scenario: Scenario, duration: float | None) -> tuple[float, int]:
+    """Validate ``duration`` (default: the scenario's) and return ``(duration, K)``.
+
+    Raises
+    ------
+    ScenarioError
+        If the duration is not a positive, finite integer multiple of ``delta``.
+    """
+    delta = scenario.horizon.delta
+    dur = scenario.simulation.duration if duration is None else duration
+    if isinstance(dur, bool) or not isinstance(dur, (int, float)) or not math.isfinite(dur) \
+            or not dur > 0:
+        raise ScenarioError("duration", dur, "a finite number > 0 [s]", "Algorithm 1")
+    n = float(dur) / delta
+    K = int(round(n))
+    if K < 1 or abs(n - K) > 1e-9 * max(1.0, n):
+        raise ScenarioError("duration", dur, f"an integer multiple of horizon.delta = {delta!r} "
+                            f"(duration/delta = {n!r})", "Algorithm 1")
+    return float(dur), K
+
+
+def simulate(scenario: Scenario, *, controller: str = "drmpc", duration: float | None = None,
+             solver: str = "fast", varrho: float | None = None, eps: float | None = None,
+             progress: Callable[[int, int], None] | None = None, signal: Signal | None = None,
+             plant_substeps: int = 20, ocp_options: dict[str, Any] | None = None) -> SimulationResult:
+    """Run the closed loop of Algorithm 1 (see the module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controller : {"drmpc", "nominal", "robust", "minmax"}
+    duration : float, optional
+        Seconds; an integer multiple of ``delta``.  Default ``scenario.simulation.duration``.
+    solver : {"fast", "ipopt", "fatrop", "sqp"}
+    varrho, eps : float, optional
+        Override the scenario's (or the certificate's) design values, see
+        :func:`drmpc_verify.terminal.problem1_constants`.
+    progress : callable, optional
+        Called as ``progress(k, K)`` after each step.
+    signal : Signal, optional
+        Disturbance to simulate instead of :func:`drmpc_verify.disturbance.signal_from_scenario`.
+    plant_substeps : int
+        RK4 steps per sampling interval for the plant and observer.
+    ocp_options : dict, optional
+        Extra keyword arguments of :func:`drmpc_verify.mpc.build_ocp`.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    from ..mpc import CONTROLLERS, SOLVERS, build_ocp
+    from ..terminal import problem1_constants
+
+    if controller not in CONTROLLERS:
+        raise OptionError("controller", controller, list(CONTROLLERS))
+    if solver not in SOLVERS:
+        raise OptionError("solver", solver, list(SOLVERS))
+    if isinstance(plant_substeps, bool) or not isinstance(plant_substeps, int) or plant_substeps < 1:
+        raise OptionError("plant_substeps", plant_substeps, "an integer >= 1")
+    dur, K = steps_for(scenario, duration)
+    t_wall0 = time.perf_counter()
+    from ..disturbance import signal_from_scenario
+    from .plant import build_plant
+
+    sig = signal if signal is not None else signal_from_scenario(scenario)
+    constants = problem1_constants(scenario, varrho=varrho, eps=eps)
+    ocp = build_ocp(scenario, constants, solver=solver, controller=controller, **(ocp_options or {}))
+    plant = build_plant(scenario, substeps=plant_substeps)
+    build_time = time.perf_counter() - t_wall0
+
+    sc = scenario
+    a, rho = sc.robot.a, sc.robot.rho
+    delta, N = sc.horizon.delta, sc.horizon.N
+    pose_r0 = np.array(sc.reference.pose0, dtype=float)
+    vr, wr = sc.reference.vr, sc.reference.wr
+
+    # preallocated records
+    t = np.arange(K + 1) * delta
+    xi_f = np.full((K + 1, 3), np.nan)
+    dhat = np.full(K + 1, np.nan)
+    u_star = np.full((K, 2), np.nan)
+    u_app = np.full((K, 2), np.nan)
+    V = np.full(K, np.nan)
+    J_plan = np.full(K, np.nan)
+    status = np.empty(K, dtype=object)
+    method = np.empty(K, dtype=object)
+    success = np.zeros(K, dtype=bool)
+    iters = np.zeros(K, dtype=int)
+    stime = np.zeros(K)
+    cand = np.zeros(K, dtype=bool)
+    int_e = np.full(K, np.nan)
+    max_e = np.full(K, np.nan)
+    p_fe = np.full((K, 2), np.nan)
+    pred_xi = np.full((K, N + 1, 3), np.nan)
+    pred_u = np.full((K, N, 2), np.nan)
+
+    X = np.zeros(plant.n)
+    X[:3] = sc.follower.pose0
+    X[3:3 + plant.nz] = plant.init_z(X[:3])
+    X[-1] = 0.0
+    # low-overhead plant calls (CasADi buffer interface)
+    pbuf, peval = plant.step.buffer()
+    Xin = np.zeros(plant.n)
+    uin = np.zeros(2)
+    din = np.zeros(2 * plant.substeps + 1)
+    Xout = np.zeros(plant.n)
+    emax_out = np.zeros(1)
+    dhat_out = np.zeros(1)
+    pbuf.set_arg(0, memoryview(Xin))
+    pbuf.set_arg(1, memoryview(uin))
+    pbuf.set_arg(2, memoryview(din))
+    pbuf.set_res(0, memoryview(Xout))
+    pbuf.set_res(1, memoryview(emax_out))
+    pbuf.set_res(2, memoryview(dhat_out))
+
+    xi_f[0] = X[:3]
+    dhat[0] = float(plant.dhat_fun(X))
+    plan = None
+    termination = "completed"
+    k_done = 0
+    t_loop0 = time.perf_counter()
+    for k in range(K):
+        tk = t[k]
+        xi = X[:3].copy()
+        sol = ocp.solve(xi, tk, warm=plan)
+        status[k] = sol.status
+        method[k] = sol.method
+        success[k] = sol.success
+        iters[k] = sol.iterations
+        stime[k] = sol.solve_time
+        if sol.success:
+            plan = sol
+            V[k] = sol.J
+        elif plan is None:
+            termination = (f"stopped at t = {tk:g} s (step {k}): the OCP has no solution "
+                           f"({sol.status}) and there is no previous optimum for the candidate (31)")
+            break
+        else:
+            plan = ocp.candidate_solution(plan, xi, tk, status=sol.status)
+            cand[k] = True
+            method[k] = "candidate(31)"
+        us = np.array(plan.u[0], dtype=float)
+        ua = us.copy()
+        if controller == "drmpc":
+            ua[0] -= dhat[k]
+        u_star[k] = us
+        u_app[k] = ua
+        J_plan[k] = plan.J
+        pred_xi[k] = plan.xi
+        pred_u[k] = plan.u
+        # plant + observer over [t_k, t_{k+1})
+        Xin[:] = X
+        Xin[-1] = 0.0
+        uin[:] = ua
+        din[:] = np.asarray(sig.value(plant.sample_times(tk)), dtype=float)
+        peval()
+        if pbuf.ret() != 0 or not np.all(np.isfinite(Xout)):
+            termination = f"stopped at t = {tk:g} s (step {k}): the plant integration failed"
+            break
+        X = Xout.copy()
+        int_e[k] = X[-1]
+        max_e[k] = emax_out[0]
+        xi_f[k + 1] = X[:3]
+        dhat[k + 1] = dhat_out[0]
+        p_fe[k] = X[:2] - plan.xi[1, :2]
+        k_done = k + 1
+        if progress is not None:
+            progress(k + 1, K)
+    t_end = time.perf_counter()
+
+    Kd = k_done
+    tt = t[:Kd + 1]
+    xr = model.reference_pose(tt, pose_r0, vr, wr).reshape(-1, 3)
+    xf = xi_f[:Kd + 1]
+    p, th = model.tracking_error(xf, xr, "body")
+    dd = np.asarray(sig.value(tt), dtype=float).reshape(-1)
+    dh = dhat[:Kd + 1]
+    ust, uap = u_star[:Kd], u_app[:Kd]
+    meta = {
+        "schema": SCHEMA,
+        "scenario": sc.to_dict(),
+        "scenario_digest": sc.digest(),
+        "reading": sc.reading.to_dict(),
+        "constants": constants.to_dict(),
+        "controller": controller,
+        "solver": solver,
+        "ocp": ocp.describe(),
+        "plant": plant.to_dict(),
+        "signal": sig.to_dict() if hasattr(sig, "to_dict") else {"kind": type(sig).__name__},
+        "compensation": "(30): u = u* - [dhat_v(t_k), 0]" if controller == "drmpc" else "none: u = u*",
+        "duration": dur,
+        "steps_planned": K,
+        "steps_done": Kd,
+        "termination": termination,
+        "build_time_s": build_time,
+        "loop_time_s": t_end - t_loop0,
+        "wall_time_s": t_end - t_wall0,
+        "versions": {"drmpc_verify": __version__, "casadi": _casadi_version(), "numpy": np.__version__},
+    }
+    if Kd < K and not success[Kd] and not cand[Kd]:
+        meta["failed_solve"] = {"step": Kd, "t": float(t[Kd]), "status": str(status[Kd]),
+                                "iterations": int(iters[Kd]), "solve_time": float(stime[Kd])}
+    from .result import _ro
+
+    return SimulationResult(
+        t=_ro(tt), xi_f=_ro(xf), xi_r=_ro(xr), p_rf=_ro(p), theta_rf=_ro(th), d=_ro(dd), dhat=_ro(dh),
+        e_dv=_ro(dd - dh), u_star=_ro(ust), u_applied=_ro(uap),
+        index_u_star=_ro(model.constraint_index(ust, a, rho)),
+        index_applied=_ro(model.constraint_index(uap, a, rho)),
+        tightened_index_u_star=_ro(tightened_index(ust, a, rho, constants.varrho, constants.tightening)),
+        V=_ro(V[:Kd]), J_plan=_ro(J_plan[:Kd]),
+        solver_status=_ro(status[:Kd].astype(str), dtype=str), method=_ro(method[:Kd].astype(str), dtype=str),
+        solver_success=_ro(success[:Kd], dtype=bool), iterations=_ro(iters[:Kd], dtype=int),
+        solve_time=_ro(stime[:Kd]), candidate_applied=_ro(cand[:Kd], dtype=bool),
+        int_abs_e_dv=_ro(int_e[:Kd]), max_abs_e_dv=_ro(max_e[:Kd]), p_fe=_ro(p_fe[:Kd]),
+        pred_xi=_ro(pred_xi[:Kd]), pred_u=_ro(pred_u[:Kd]),
+        metadata=meta)
+
+
+def _casadi_version() -> str:
+    import casadi as ca
+
+    return str(ca.__version__)

@@ -1,0 +1,187 @@
+"""True follower (3) and disturbance observer (14) or (19), integrated together.
+
+Over one sampling interval ``[t_k, t_k + delta)`` with the applied input held:
+
+* state ``X = [xi_f (3), z (1 for DOB (14), 2m for DOB (19)), I (1)]``;
+* ``xi_f' = B1(theta) u + B2(theta) d_v(t)`` (3);
+* DOB (14): ``z1' = -l1(xi) [B2 (q1 + z1) + B1 u]``, ``dhat_v = z1 + q1(xi)`` (16);
+* DOB (19): ``z2' = (W - l2 B2 C) z2 + W q2 - l2 (B2 C q2 + B1 u)``,
+  ``dhat = z2 + q2(xi)``, ``dhat_v = C dhat`` (21);
+* ``I' = |e_dv|``, ``e_dv = d_v - dhat_v``, so ``I(t_{k+1}) = int_{t_k}^{t_{k+1}} |e_dv|``
+  (``I`` restarts at 0 every interval).
+
+The observer sees the applied input (Algorithm 1, step 4) and runs in every
+configuration (only ``"drmpc"`` feeds its estimate back).
+
+Integrator (stated): classical fixed-step RK4 with ``substeps`` steps per interval
+(default 20, ``h = delta/20 = 2.5 ms`` for the paper's ``delta``), one compiled
+CasADi Function per interval.  ``d_v`` enters as samples at the RK4 stage times
+``t_k + i h/2``, ``i = 0..2 substeps`` (so any Python signal can be used).  The test
+suite cross-checks it against SciPy ``solve_ivp`` (DOP853, ``rtol = 1e-10``); the
+difference is below ``1e-9``.  ``max |e_dv|`` is taken over the ``substeps + 1``
+RK4 step points of the interval.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..observer import design_observer
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
+
+__all__ = ["Plant", "build_plant", "plant_rhs_numpy"]
+
+
+def _obs_terms(xi: Any, L: Any, xp: Any) -> tuple[Any, Any]:
+    """``s(xi) = x cos th + y sin th`` and its gradient ``[cos, sin, y cos - x sin]``."""
+    c, s = xp.cos(xi[2]), xp.sin(xi[2])
+    return xi[0] * c + xi[1] * s, (c, s, xi[1] * c - xi[0] * s)
+
+
+def plant_rhs_numpy(scenario: Scenario) -> Any:
+    """Right-hand side ``f(t, X, u, d)`` of ``[xi, z, I]`` in NumPy (the tests' reference)."""
+    design = design_observer(scenario.observer)
+    rho = scenario.robot.rho
+
+    def f(t: float, X: np.ndarray, u: np.ndarray, d: float) -> np.ndarray:
+        return _rhs_np(X, u, d, design, rho)
+
+    return f
+
+
+def _rhs_np(X: np.ndarray, u: np.ndarray, d: float, design: Any, rho: float) -> np.ndarray:
+    xi = X[:3]
+    v, w = u
+    th = xi[2]
+    c, s = np.cos(th), np.sin(th)
+    dxi = np.array([(v + d) * c - rho * w * s, (v + d) * s + rho * w * c, w])
+    sig, (g0, g1, g2) = _obs_terms(xi, None, np)
+    b1u = np.array([c * v - rho * s * w, s * v + rho * c * w, w])
+    grad = np.array([g0, g1, g2])
+    if design.kind == "dob14":
+        L1 = float(design.L1)
+        z = X[3]
+        q = L1 * sig
+        ell = L1 * grad
+        dz = -ell @ (np.array([c, s, 0.0]) * (q + z) + b1u)
+        dhat = z + q
+        e = d - dhat
+        return np.array([*dxi, dz, abs(e)])
+    L, W, C = np.asarray(design.L), np.asarray(design.W), np.asarray(design.C)
+    m2 = L.size
+    z = X[3:3 + m2]
+    q = L * sig
+    ell = np.outer(L, grad)
+    b2 = np.array([c, s, 0.0])
+    dz = (W - np.outer(ell @ b2, C)) @ z + W @ q - ell @ (b2 * float(C @ q) + b1u)
+    dhat = float(C @ (z + q))
+    return np.array([*dxi, *dz, abs(d - dhat)])
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Plant:
+    """Compiled one-interval integrator; see the module docstring."""
+
+    kind: str
+    nz: int
+    substeps: int
+    delta: float
+    step: Any            # Function (X0[n], u[2], dsamp[2M+1]) -> (X1[n], maxabs_e, dhat_end)
+    dhat_fun: Any        # Function (X[n]) -> dhat_v
+    init_z: Any          # callable xi0 -> z(t0) = -q(xi0)
+
+    @property
+    def n(self) -> int:
+        return 3 + self.nz + 1
+
+    def sample_times(self, t0: float) -> np.ndarray:
+        """RK4 stage times of the interval starting at ``t0`` (length ``2 substeps + 1``)."""
+        return t0 + np.arange(2 * self.substeps + 1) * (self.delta / (2 * self.substeps))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"integrator": "RK4 (fixed step)", "substeps": self.substeps,
+                "h": self.delta / self.substeps, "observer": self.kind,
+                "disturbance_samples": "RK4 stage times t_k + i h/2"}
+
+
+def build_plant(scenario: Scenario, *, substeps: int = 20) -> Plant:
+    """Build the compiled plant + observer integrator for ``scenario``."""
+    import casadi as ca
+
+    design = design_observer(scenario.observer)
+    rho = scenario.robot.rho
+    delta = scenario.horizon.delta
+    if design.kind == "dob14":
+        nz = 1
+    else:
+        nz = int(np.asarray(design.L).size)
+    n = 3 + nz + 1
+    X = ca.SX.sym("X", n)
+    u = ca.SX.sym("u", 2)
+    d = ca.SX.sym("d")
+
+    def dhat_of(Xs: Any) -> Any:
+        xi = Xs[:3]
+        sig, _ = _obs_terms(xi, None, ca)
+        if design.kind == "dob14":
+            return Xs[3] + float(design.L1) * sig
+        L = ca.DM(np.asarray(design.L))
+        C = ca.DM(np.asarray(design.C)).T
+        return ca.mtimes(C, Xs[3:3 + nz] + L * sig)
+
+    def rhs(Xs: Any, dd: Any) -> Any:
+        xi = Xs[:3]
+        v, w = u[0], u[1]
+        c, s = ca.cos(xi[2]), ca.sin(xi[2])
+        dxi = ca.vertcat((v + dd) * c - rho * w * s, (v + dd) * s + rho * w * c, w)
+        sig, (g0, g1, g2) = _obs_terms(xi, None, ca)
+        grad = ca.horzcat(g0, g1, g2)
+        b1u = ca.vertcat(c * v - rho * s * w, s * v + rho * c * w, w)
+        b2 = ca.vertcat(c, s, 0)
+        if design.kind == "dob14":
+            L1 = float(design.L1)
+            q = L1 * sig
+            dz = -L1 * ca.mtimes(grad, b2 * (q + Xs[3]) + b1u)
+        else:
+            L = ca.DM(np.asarray(design.L))
+            W = ca.DM(np.asarray(design.W))
+            C = ca.DM(np.asarray(design.C)).T
+            q = L * sig
+            ell = ca.mtimes(L, grad)
+            z = Xs[3:3 + nz]
+            dz = ca.mtimes(W - ca.mtimes(ca.mtimes(ell, b2), C), z) + ca.mtimes(W, q) \
+                - ca.mtimes(ell, b2 * ca.mtimes(C, q) + b1u)
+        e = dd - dhat_of(Xs)
+        return ca.vertcat(dxi, dz, ca.fabs(e))
+
+    M = int(substeps)
+    h = delta / M
+    ds = ca.SX.sym("ds", 2 * M + 1)
+    X0 = ca.SX.sym("X0", n)
+    Xc = X0
+    emax = ca.fabs(ds[0] - dhat_of(Xc))
+    for i in range(M):
+        d0, dm, d1 = ds[2 * i], ds[2 * i + 1], ds[2 * i + 2]
+        k1 = rhs(Xc, d0)
+        k2 = rhs(Xc + h / 2 * k1, dm)
+        k3 = rhs(Xc + h / 2 * k2, dm)
+        k4 = rhs(Xc + h * k3, d1)
+        Xc = Xc + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        emax = ca.fmax(emax, ca.fabs(d1 - dhat_of(Xc)))
+    step = ca.Function("plant_step", [X0, u, ds], [Xc, emax, dhat_of(Xc)])
+    dhat_fun = ca.Function("dhat", [X], [dhat_of(X)])
+
+    def init_z(xi0: Any) -> np.ndarray:
+        xi0 = np.asarray(xi0, dtype=float)
+        sig = xi0[0] * np.cos(xi0[2]) + xi0[1] * np.sin(xi0[2])
+        if design.kind == "dob14":
+            return np.array([-float(design.L1) * sig])
+        return -np.asarray(design.L, dtype=float) * sig
+
+    return Plant(kind=design.kind, nz=nz, substeps=M, delta=delta, step=step, dhat_fun=dhat_fun,
+                 init_z=init_z)
