@@ -165,6 +165,37 @@ class SimulationResult:
     def steps(self) -> int:
         return int(self.u_star.shape[0])
 
+    # aliases under the names other modules look for (monitors, campaign)
+    @property
+    def u_pred(self) -> np.ndarray:
+        """Alias of :attr:`pred_u`."""
+        return self.pred_u
+
+    @property
+    def success(self) -> np.ndarray:
+        """Alias of :attr:`solver_success`."""
+        return self.solver_success
+
+    @property
+    def int_abs_edv(self) -> np.ndarray:
+        """Alias of :attr:`int_abs_e_dv`."""
+        return self.int_abs_e_dv
+
+    @property
+    def max_abs_edv(self) -> np.ndarray:
+        """Alias of :attr:`max_abs_e_dv`."""
+        return self.max_abs_e_dv
+
+    @property
+    def varrho(self) -> float:
+        """``varrho`` used by the run's Problem 1."""
+        return float(self.metadata["constants"]["varrho"])
+
+    @property
+    def eps(self) -> float:
+        """``eps`` used by the run's Problem 1."""
+        return float(self.metadata["constants"]["eps"])
+
     @property
     def delta(self) -> float:
         return float(self.metadata["scenario"]["horizon"]["delta"])
