@@ -4,8 +4,9 @@ Run: ``python benchmarks/bench_campaign.py [--runs 40] [--duration 20] [--worker
 [--executor local|dask] [--stand-in SECONDS]``.
 
 One campaign of ``--runs`` closed-loop runs of ``--duration`` simulated seconds (the paper's
-DOB (19) design; random disturbance phases and initial headings, so every run differs but
-all share one OCP structure) is measured twice in the same invocation:
+DOB (19) design with ``varrho = 0.01``; random disturbance phases and initial headings, so
+every run differs but all share one OCP structure), each run with every online monitor, is
+measured twice in the same invocation:
 
 * *serial*: the tasks one after another in this process, through the same
   :func:`drmpc_verify.campaign.run_task` a worker calls (same per-process solver cache, one
@@ -38,6 +39,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from drmpc_verify.campaign import (  # noqa: E402
+    _CACHE,
     _payload,
     comparable,
     parse_campaign,
@@ -56,6 +58,7 @@ def build(runs: int, duration: float, task: str | None, work: float | None):
         opts["work_s"] = work
     return parse_campaign({
         "campaign": head,
+        "set": {"design.varrho": 0.01},
         "random": {"disturbance.terms[0].phase": {"uniform": [0.0, 6.283185307179586]},
                    "follower.pose0[2]": {"uniform": [-3.141592653589793, 0.0]}},
         "task_options": opts})
@@ -99,6 +102,13 @@ def main(argv: list[str] | None = None) -> int:
     if os.getloadavg()[0] > 0.5:
         print("  WARNING: other processes are using the cores; the ratio measures contention too")
 
+    # warm-up (untimed): fills the on-disk cache of compiled C code, which both measurements
+    # then share; the in-process object cache is emptied so that the serial loop builds its
+    # OCP once, as each worker does
+    warm = run_task(_payload(c, tasks[0]))
+    print(f"warm-up run: {warm['timing']['task_wall_s']:.2f} s ({warm['status']})")
+    _CACHE.clear()
+
     # serial: one after another, in this process
     t0 = time.perf_counter()
     serial = [run_task(_payload(c, t)) for t in tasks]
@@ -108,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {len(bad)} serial runs failed, e.g. {bad[0]['error']['message'][:200]}")
     per = [r["timing"]["task_wall_s"] for r in serial]
     print(f"serial:   {t_serial:8.2f} s  ({statistics.median(per):.3f} s median per run; "
-          f"first run {per[0]:.3f} s incl. solver build)")
+          f"first run {per[0]:.3f} s incl. the OCP build)")
 
     # parallel: the engine, into a temporary folder
     with tempfile.TemporaryDirectory(prefix="bench-campaign-") as d:

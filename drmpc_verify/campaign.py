@@ -21,8 +21,11 @@ File format
     controller = "drmpc"             # default controller (drmpc | nominal | robust | minmax)
     seed = 7                         # master seed of the random draws (default 0)
     draws = 8                        # random draws per grid point (required with [random])
-    solver = "ipopt"                 # optional, passed to the simulator
+    solver = "fast"                  # optional: fast | ipopt | fatrop | sqp (simulate's solver)
     task = "module:function"         # optional; default: the closed-loop task
+
+    [set]                            # one value for every task (recorded as a parameter)
+    "design.varrho" = 0.01
 
     [grid]                           # Cartesian product, in file order
     "disturbance.frequency_scale" = [1.0, 0.8, 1.2]
@@ -34,7 +37,9 @@ File format
     "disturbance.amplitude_scale" = { loguniform = [0.5, 2.0] }
     "reading.lambda_r" = { choice = ["literal", "tightened"] }
 
-    [task_options]                   # optional, forwarded to the task function as is
+    [task_options]                   # optional, forwarded to the task function
+    settling_time = 5.0              # closed-loop task: settling_time, plant_substeps,
+    monitor = { substeps = 32 }      # monitor = {q_reading, *_atol, value_rtol, substeps}
 
 Axes (:data:`AXES` lists them with their kinds):
 
@@ -51,7 +56,9 @@ Axes (:data:`AXES` lists them with their kinds):
 - ``follower.pose0`` (a ``[x, y, theta]`` value) or ``follower.pose0[k]``,
   and the same for ``reference.pose0``.
 
-Random distributions: ``{uniform = [lo, hi]}``, ``{loguniform = [lo, hi]}``
+An axis appears in one of ``[set]``, ``[grid]``, ``[random]``; ``controller`` and
+``duration`` may be axes instead of ``[campaign]`` keys.  Random distributions:
+``{uniform = [lo, hi]}``, ``{loguniform = [lo, hi]}``
 (``lo > 0``), ``{integers = [lo, hi]}`` (both ends included) and
 ``{choice = [v, ...]}``.  Each axis draws from its own stream, seeded by the
 master seed and the axis name, so adding an axis does not change the draws of
@@ -84,9 +91,14 @@ Records
 ``{"schema", "task_id", "params", "seed", "derived", "scenario_digest",
 "status" ("ok" | "failed"), "error" (None or {"type", "message",
 "traceback"}), "summary", "monitors" ({name: {"verdict", "worst_margin",
-...}}), "verdict", "timing"}``.  Everything outside ``timing`` is a function
-of the task alone: two executors give equal records once ``timing`` (wall
-clock, solve times, worker pid) is removed (:func:`comparable`).
+...}}), "verdict", "timing"}``.  A monitor's verdict is ``fails`` if it failed at
+some step, ``holds`` if it was evaluated and never failed, else ``inconclusive``;
+the record's ``verdict`` (and ``failures/``) is over the monitors of kinds
+theorem / proof / claim: the ``stronger.*`` monitors (beliefs stronger than
+anything the paper proves) are reported in the table and the summary but do not
+make a run fail.  Everything outside ``timing`` is a function of the task alone:
+two executors give equal records once ``timing`` (wall clock, solve times,
+worker pid, whether the OCP was reused) is removed (:func:`comparable`).
 
 Task functions
 --------------
@@ -95,7 +107,9 @@ A task function takes a :class:`TaskInput` and returns a dict with
 "worst_margin", ...}}) and optionally ``"timing"``.  Wall-clock keys of the
 summary (:data:`WALL_CLOCK_KEYS`) are moved into ``timing``.  It runs in a
 worker process; :func:`worker_cache` keeps expensive objects (the CasADi
-solver) per process.  :func:`closed_loop_task` is the default;
+solver) per process; :func:`closed_loop_task` builds the OCP and the plant once per
+worker and structure, and the engine dispatches tasks grouped by OCP structure so
+that consecutive tasks reuse them.  :func:`closed_loop_task` is the default;
 :func:`stand_in_task` is a cheap synthetic task for tests and benchmarks of
 the engine.
 """
@@ -123,11 +137,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import DrmpcError, OptionError, ScenarioError
+from .errors import OptionError, ScenarioError
 from .scenario import LAMBDA_R_READINGS, TIGHTENINGS, Scenario, load_scenario, preset, preset_names
 
 __all__ = [
     "CONTROLLERS",
+    "SOLVERS",
     "EXECUTORS",
     "AXES",
     "CSV_MAX_ROWS",
@@ -156,6 +171,12 @@ __all__ = [
 
 #: Controllers the closed loop knows (:func:`drmpc_verify.sim.simulate`).
 CONTROLLERS = ("drmpc", "nominal", "robust", "minmax")
+#: Solvers of :func:`drmpc_verify.sim.simulate` (``campaign.solver``; default ``"fast"``).
+SOLVERS = ("fast", "ipopt", "fatrop", "sqp")
+#: ``[task_options]`` of the closed-loop task, and the ``monitor`` keys among them.
+CLOSED_LOOP_OPTIONS = ("settling_time", "plant_substeps", "monitor")
+MONITOR_OPTIONS = ("q_reading", "value_atol", "value_rtol", "state_atol", "input_atol",
+                   "edv_atol", "substeps")
 EXECUTORS = ("local", "dask")
 #: Above this many rows, results.csv is not written (results.parquet always is).
 CSV_MAX_ROWS = 2000
@@ -166,8 +187,9 @@ MANIFEST_SCHEMA = "drmpc_verify.campaign/1"
 SUMMARY_SCHEMA = "drmpc_verify.campaign.summary/1"
 DEFAULT_TASK = "drmpc_verify.campaign:closed_loop_task"
 #: Summary keys that measure the wall clock (moved to the record's ``timing``).
-WALL_CLOCK_KEYS = frozenset({"solve_time_ms", "wall_time_s", "solve_time_s", "solve_times_ms",
-                             "build_time_s", "elapsed_s", "timing"})
+WALL_CLOCK_KEYS = frozenset({"solve_time_ms", "first_solve_time_ms", "wall_time_s",
+                             "build_time_s", "loop_time_s", "solve_time_s", "elapsed_s",
+                             "timing"})
 #: Environment of every worker process: one BLAS / OpenMP thread.
 PIN_THREADS_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
@@ -388,6 +410,8 @@ class Campaign:
 
     Attributes
     ----------
+    fixed : tuple of (axis, value)
+        ``[set]``: one value of an axis for every task.
     grid : tuple of (axis, tuple of values)
         In file order; the tasks are their Cartesian product.
     random : tuple of (axis, distribution dict)
@@ -407,6 +431,7 @@ class Campaign:
     task_options: dict[str, Any]
     grid: tuple[tuple[str, tuple[Any, ...]], ...]
     random: tuple[tuple[str, dict[str, Any]], ...]
+    fixed: tuple[tuple[str, Any], ...] = ()
     source_text: str = ""
     _tasks: list[TaskSpec] = field(default_factory=list, repr=False, compare=False)
 
@@ -416,6 +441,7 @@ class Campaign:
                 "base_digest": self.base.digest(), "duration": self.duration,
                 "controller": self.controller, "seed": self.seed, "draws": self.draws,
                 "solver": self.solver, "task": self.task, "task_options": self.task_options,
+                "set": {k: v for k, v in self.fixed},
                 "grid": {k: list(v) for k, v in self.grid},
                 "random": {k: v for k, v in self.random}}
 
@@ -469,7 +495,7 @@ def _draw(axis: _Axis, spec: dict[str, Any], n: int, seed: int) -> list[Any]:
 
 def _expand(c: Campaign) -> list[TaskSpec]:
     base = c.base.to_dict()
-    axes = {name: _axis(name, c.base, name) for name, _ in (*c.grid, *c.random)}
+    axes = {name: _axis(name, c.base, name) for name, _ in (*c.fixed, *c.grid, *c.random)}
     draws: dict[str, list[Any]] = {}
     for name, spec in c.random:
         vals = _draw(axes[name], spec, c.draws, c.seed)
@@ -485,6 +511,7 @@ def _expand(c: Campaign) -> list[TaskSpec]:
     for point in points:
         for j in range(n_draws):
             params: dict[str, Any] = {"controller": c.controller, "duration": c.duration}
+            params.update(c.fixed)
             params.update(zip(grid_names, point, strict=True))
             for name, _ in c.random:
                 params[name] = draws[name][j]
@@ -506,7 +533,8 @@ def _locate(exc: ScenarioError, c: Campaign, params: Mapping[str, Any]) -> Scena
     """Re-raise a task scenario's validation error against the campaign field that caused it."""
     field_ = exc.field
     axis = "duration" if field_ == "simulation.duration" else field_
-    for table, names in (("grid", [k for k, _ in c.grid]), ("random", [k for k, _ in c.random])):
+    for table, names in (("set", [k for k, _ in c.fixed]), ("grid", [k for k, _ in c.grid]),
+                         ("random", [k for k, _ in c.random])):
         if axis in names:
             return ScenarioError(f"{table}.{axis}", params.get(axis, exc.value),
                                  f"a value giving a valid task scenario ({exc})", exc.reference)
@@ -540,10 +568,10 @@ def parse_campaign(data: Mapping[str, Any], *, base_dir: str | Path = ".",
     """Validate a campaign given as a dict (the TOML shape); tasks are expanded lazily."""
     if not isinstance(data, Mapping):
         raise ScenarioError("<campaign>", data, "a table")
+    tables = ("campaign", "set", "grid", "random", "task_options")
     for k in data:
-        if k not in ("campaign", "grid", "random", "task_options"):
-            raise ScenarioError(k, data[k], "no such table (allowed: ['campaign', 'grid', "
-                                "'random', 'task_options'])")
+        if k not in tables:
+            raise ScenarioError(k, data[k], f"no such table (allowed: {list(tables)})")
     t = data.get("campaign")
     if not isinstance(t, Mapping):
         raise ScenarioError("campaign", t if t is not None else "<missing>", "a table")
@@ -586,14 +614,22 @@ def parse_campaign(data: Mapping[str, Any], *, base_dir: str | Path = ".",
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError("campaign.seed", seed, "a non-negative integer")
     solver = t.get("solver")
-    if solver is not None and (not isinstance(solver, str) or not solver):
-        raise ScenarioError("campaign.solver", solver, "a solver name")
+    if solver is not None and solver not in SOLVERS:
+        raise ScenarioError("campaign.solver", solver, f"one of {list(SOLVERS)}")
     task = t.get("task", DEFAULT_TASK)
     if not isinstance(task, str) or not re.match(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$", task):
         raise ScenarioError("campaign.task", task, "'module:function'")
     options = data.get("task_options", {})
     if not isinstance(options, Mapping):
         raise ScenarioError("task_options", options, "a table")
+    if task == DEFAULT_TASK:
+        _check_closed_loop_options(options)
+
+    set_t = data.get("set", {})
+    if not isinstance(set_t, Mapping):
+        raise ScenarioError("set", set_t, "a table of axis = value")
+    fixed = [(axname, _axis(axname, base, f"set.{axname}").check(v, f"set.{axname}"))
+             for axname, v in set_t.items()]
 
     grid_t = data.get("grid", {})
     if not isinstance(grid_t, Mapping):
@@ -601,6 +637,8 @@ def parse_campaign(data: Mapping[str, Any], *, base_dir: str | Path = ".",
     grid: list[tuple[str, tuple[Any, ...]]] = []
     for axname, values in grid_t.items():
         where = f"grid.{axname}"
+        if axname in set_t:
+            raise ScenarioError(where, values, f"an axis not also in [set] (set.{axname})")
         ax = _axis(axname, base, where)
         if not isinstance(values, list) or not values:
             raise ScenarioError(where, values, "a non-empty list of values")
@@ -616,16 +654,16 @@ def parse_campaign(data: Mapping[str, Any], *, base_dir: str | Path = ".",
     random: list[tuple[str, dict[str, Any]]] = []
     for axname, spec in random_t.items():
         where = f"random.{axname}"
-        if axname in grid_t:
-            raise ScenarioError(where, spec, f"an axis not also in [grid] (grid.{axname})")
+        if axname in grid_t or axname in set_t:
+            raise ScenarioError(where, spec, f"an axis not also in [grid] or [set] ({axname})")
         ax = _axis(axname, base, where)
         random.append((axname, _check_distribution(ax, spec, where)))
 
     for key in ("duration", "controller"):
-        if key in t and (key in grid_t or key in random_t):
+        if key in t and (key in grid_t or key in random_t or key in set_t):
             raise ScenarioError(f"campaign.{key}", t[key],
-                                f"absent when {key!r} is an axis ([grid] or [random])")
-    extra = [n for n, _ in (*grid, *random) if n.startswith("disturbance.extra.")]
+                                f"absent when {key!r} is an axis ([set], [grid] or [random])")
+    extra = [n for n, _ in (*fixed, *grid, *random) if n.startswith("disturbance.extra.")]
     if extra and not {"disturbance.extra.amplitude", "disturbance.extra.frequency"} <= set(extra):
         need = {"disturbance.extra.amplitude", "disturbance.extra.frequency"}
         missing = sorted(need - set(extra))
@@ -647,7 +685,36 @@ def parse_campaign(data: Mapping[str, Any], *, base_dir: str | Path = ".",
     return Campaign(name=name, description=description, base_source=base_source, base=base,
                     duration=duration, controller=controller, seed=seed, draws=draws or 0,
                     solver=solver, task=task, task_options=json.loads(_canon(dict(options))),
-                    grid=tuple(grid), random=tuple(random), source_text=source_text)
+                    grid=tuple(grid), random=tuple(random), fixed=tuple(fixed),
+                    source_text=source_text)
+
+
+def _check_closed_loop_options(o: Mapping[str, Any]) -> None:
+    for k, v in o.items():
+        w = f"task_options.{k}"
+        if k not in CLOSED_LOOP_OPTIONS:
+            raise ScenarioError(w, v, f"no such option of the closed-loop task (allowed: "
+                                f"{list(CLOSED_LOOP_OPTIONS)})")
+        if k == "settling_time":
+            _Axis(k, "float", "nonneg").check(v, w)
+        elif k == "plant_substeps":
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ScenarioError(w, v, "an integer >= 1")
+        else:
+            if not isinstance(v, Mapping):
+                raise ScenarioError(w, v, f"a table of monitor options ({list(MONITOR_OPTIONS)})")
+            for mk, mv in v.items():
+                mw = f"{w}.{mk}"
+                if mk not in MONITOR_OPTIONS:
+                    raise ScenarioError(mw, mv, f"no such monitor option (allowed: "
+                                        f"{list(MONITOR_OPTIONS)})")
+                if mk == "q_reading":
+                    _Axis(mk, "choice", ("sqrt", "max")).check(mv, mw)
+                elif mk == "substeps":
+                    if isinstance(mv, bool) or not isinstance(mv, int) or mv < 1:
+                        raise ScenarioError(mw, mv, "an integer >= 1")
+                else:
+                    _Axis(mk, "float", "nonneg").check(mv, mw)
 
 
 def _check_fixed(name: str, value: Any, where: str) -> Any:
@@ -753,7 +820,9 @@ def _jsonable(x: Any) -> Any:
 
 
 def _overall(monitors: Mapping[str, Any]) -> str | None:
-    verdicts = [m.get("verdict") for m in monitors.values()]
+    """``fails`` if a monitor fails, ``holds`` if all hold; monitors of kind ``stronger``
+    (claims stronger than anything the paper proves) are reported but not part of it."""
+    verdicts = [m.get("verdict") for m in monitors.values() if m.get("kind") != "stronger"]
     if not verdicts:
         return None
     if "fails" in verdicts:
@@ -1141,7 +1210,11 @@ def run_campaign(campaign: Campaign, directory: str | Path, *, executor: str = "
             rec = _read_record(tdir / f"{t.task_id}.json")
             if rec is not None and not (retry_failed and rec["status"] != "ok"):
                 existing[t.task_id] = rec
-        todo = [_payload(campaign, t) for t in tasks if t.task_id not in existing]
+        # grouped by OCP structure (stable), so that a worker's consecutive tasks reuse its OCP
+        todo = [_payload(campaign, t) for t in sorted(
+            (t for t in tasks if t.task_id not in existing),
+            key=lambda t: _structure_key("ocp", t.scenario, _OCP_PARTS,
+                                         {"controller": t.controller})[1])]
         prog = _Progress(campaign.name, len(tasks), len(existing), progress, stream)
         counts = {"ran": 0, "failed": 0, "fails": 0}
 
@@ -1410,10 +1483,16 @@ def load_campaign(directory: str | Path) -> CampaignResults:
 def _replay_toml(res: CampaignResults, rec: Mapping[str, Any], why: str) -> str:
     sc = res.scenario(rec["task_id"])
     p = rec["params"]
+    camp = res.manifest["campaign"]
+    extra = ""
+    if camp.get("solver"):
+        extra += f" --solver {camp['solver']}"
+    if camp.get("task") == DEFAULT_TASK and "settling_time" in camp.get("task_options", {}):
+        extra += f" --settling-time {camp['task_options']['settling_time']!r}"
     head = [f"# drmpc-verify campaign {res.name!r}, task {rec['task_id']}: {why}",
             f"# parameters: {_canon(p)}; seed {rec['seed']}",
             f"# replay: drmpc-verify simulate --scenario <this file> "
-            f"--controller {p['controller']} --duration {p['duration']!r}"]
+            f"--controller {p['controller']} --duration {p['duration']!r}{extra}"]
     return "\n".join(head) + "\n" + sc.to_toml()
 
 
@@ -1502,6 +1581,101 @@ def stand_in_task(task: TaskInput) -> dict[str, Any]:
     }
 
 
+def _verdict(trace: Any) -> str:
+    if trace.ever_failed:
+        return "fails"
+    return "holds" if trace.n_evaluated else "inconclusive"
+
+
+def _structure_key(kind: str, scenario: Scenario, parts: Sequence[str], extra: Any) -> tuple:
+    d = scenario.to_dict()
+    sub = {k: d.get(k) for k in parts}
+    if "disturbance" in parts:  # the OCPs read only the declared bound eta of the disturbance
+        sub["disturbance"] = {"eta": d["disturbance"]["eta"]}
+    blob = _canon({"parts": sub, "extra": _jsonable(extra)})
+    return (kind, hashlib.sha256(blob.encode()).hexdigest())
+
+
+#: What each cached object depends on (the rest of the scenario enters its inputs per run).
+_OCP_PARTS = ("robot", "reference", "weights", "terminal", "horizon", "design", "reading",
+              "disturbance")
+_PLANT_PARTS = ("robot", "horizon", "observer")
+
+
+@contextlib.contextmanager
+def _reuse_built_objects(hits: dict[str, bool]) -> Iterator[None]:
+    """Serve :func:`drmpc_verify.mpc.build_ocp` and the plant builder from :func:`worker_cache`.
+
+    :func:`drmpc_verify.sim.simulate` builds its OCP (about 1 s; 3 s for min-max) and its
+    plant on every call and offers no parameter to pass them in, but it looks both
+    builders up at call time; for the duration of one run they are replaced by caching
+    versions keyed by a digest of exactly what the built object depends on (the OCP: the
+    scenario less the follower, the disturbance signal (not its bound eta) and the observer,
+    plus the constants of Problem 1 and the build options; the plant: robot, horizon and
+    observer, plus its options).  A reused OCP gives bit-identical runs: its solves depend
+    only on their arguments (the warm start is passed per solve); the campaign tests check
+    this through the local/Dask equivalence.  When ``simulate`` takes prebuilt objects, this
+    goes.
+    """
+    import drmpc_verify.mpc as mpc
+    import drmpc_verify.sim.plant as plant
+
+    build_ocp, build_plant = mpc.build_ocp, plant.build_plant
+
+    def ocp(scenario: Scenario, constants: Any = None, **kw: Any) -> Any:
+        extra = {"constants": constants.to_dict() if constants is not None else None, **kw}
+        key = _structure_key("ocp", scenario, _OCP_PARTS, extra)
+        hits["ocp"] = key in _CACHE
+        return worker_cache(key, lambda: build_ocp(scenario, constants, **kw))
+
+    def plant_(scenario: Scenario, **kw: Any) -> Any:
+        key = _structure_key("plant", scenario, _PLANT_PARTS, kw)
+        hits["plant"] = key in _CACHE
+        return worker_cache(key, lambda: build_plant(scenario, **kw))
+
+    mpc.build_ocp, plant.build_plant = ocp, plant_
+    try:
+        yield
+    finally:
+        mpc.build_ocp, plant.build_plant = build_ocp, build_plant
+
+
 def closed_loop_task(task: TaskInput) -> dict[str, Any]:
-    """One closed-loop run (:func:`drmpc_verify.sim.simulate`) and the online monitors."""
-    raise DrmpcError("the closed-loop simulator (drmpc_verify.sim) is not available yet")
+    """One closed-loop run (:func:`drmpc_verify.sim.simulate`) and every online monitor
+    (:func:`drmpc_verify.monitors.monitor`).
+
+    ``task_options``: ``settling_time`` (of the summary, default a third of the duration),
+    ``plant_substeps`` (of :func:`~drmpc_verify.sim.simulate`), ``monitor`` (keyword
+    arguments of :func:`~drmpc_verify.monitors.monitor`: ``q_reading``, the tolerances,
+    ``substeps``).  The OCP and the plant are built once per worker process and structure
+    (:func:`_reuse_built_objects`).  ``varrho`` / ``eps`` are the scenario's
+    (``design.*`` axes); when it leaves them free, the certificate's witness.
+    """
+    from .monitors import monitor
+    from .sim import simulate
+
+    o = task.options
+    sim_kw: dict[str, Any] = {}
+    if "plant_substeps" in o:
+        sim_kw["plant_substeps"] = o["plant_substeps"]
+    hits: dict[str, bool] = {}
+    t0 = time.perf_counter()
+    with _reuse_built_objects(hits):
+        res = simulate(task.scenario, controller=task.controller, duration=task.duration,
+                       solver=task.solver or "fast", **sim_kw)
+    t1 = time.perf_counter()
+    summary = res.summary(settling_time=o.get("settling_time")).to_dict()
+    c = res.metadata["constants"]
+    summary.update({"varrho": c["varrho"], "eps": c["eps"], "r": c["r"]})
+    report = monitor(res, scenario=task.scenario, **dict(o.get("monitor", {})))
+    t2 = time.perf_counter()
+    monitors = {}
+    for name, tr in report.traces.items():
+        monitors[name] = {"verdict": _verdict(tr), "worst_margin": tr.worst_margin,
+                          "worst_time": tr.worst_time, "first_failure_time": tr.first_failure_time,
+                          "n_failed": int(tr.failed.sum()), "n_evaluated": tr.n_evaluated,
+                          "kind": tr.kind, "reference": tr.reference}
+    return {"summary": summary, "monitors": monitors,
+            "timing": {"simulate_s": t1 - t0, "monitor_s": t2 - t1,
+                       "ocp_reused": hits.get("ocp", False),
+                       "plant_reused": hits.get("plant", False)}}

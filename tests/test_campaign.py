@@ -171,6 +171,13 @@ BAD = {
     "unknown controller": ("[campaign]\nname='x'\nbase='paper-dob19'\ncontroller='lqr'",
                            "campaign.controller"),
     "unknown base": ("[campaign]\nname='x'\nbase='paper-dob99'", "campaign.base"),
+    "unknown solver": ("[campaign]\nname='x'\nbase='paper-dob19'\nsolver='cplex'",
+                       "campaign.solver"),
+    "axis in set and grid": ("[campaign]\nname='x'\nbase='paper-dob19'\n[set]\n"
+                             "'design.eps'=0.05\n[grid]\n'design.eps'=[0.05]", "grid.design.eps"),
+    "unknown task option": ("[campaign]\nname='x'\nbase='paper-dob19'\n[task_options]\n"
+                            "monitor={substep=4}", "task_options.monitor.substep"),
+    "bad name": ("[campaign]\nname='a b'\nbase='paper-dob19'", "campaign.name"),
 }
 
 
@@ -320,6 +327,90 @@ def test_outputs_table_summary_and_replayable_failures(tmp_path):
         assert sc == res.scenario(r["task_id"])
         assert sc.simulation.duration == r["params"]["duration"]
         assert sc.digest() == r["scenario_digest"]
+
+
+# --------------------------------------------------------------------------- closed loop
+REAL = """
+    [campaign]
+    name = "equiv"
+    base = "paper-dob19"
+    duration = 2.0
+    seed = 5
+    draws = 2
+
+    [set]
+    "design.varrho" = 0.01
+
+    [grid]
+    "disturbance.frequency_scale" = [1.0, 1.3]
+
+    [random]
+    "disturbance.terms[0].phase" = { uniform = [0.0, 6.283185307179586] }
+    "follower.pose0[2]" = { uniform = [-3.0, 0.0] }
+    """
+
+
+@pytest.fixture(scope="module")
+def real_local(tmp_path_factory):
+    """A small campaign of real closed-loop runs (2 s simulated each) on the local pool."""
+    d = tmp_path_factory.mktemp("real")
+    f = _write(d, REAL)
+    run = run_campaign(load_campaign_file(f), d / "local", executor="local", workers=2,
+                       progress=False)
+    return f, d, run
+
+
+@pytest.mark.slow
+def test_local_and_dask_give_identical_closed_loop_records(real_local):
+    from distributed import LocalCluster
+
+    f, d, run = real_local
+    assert run.ran == 4 and run.failed == 0, [r["error"] for r in run.results.records]
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        dask_run = run_campaign(load_campaign_file(f), d / "dask", executor="dask",
+                                scheduler=cluster.scheduler_address, progress=False)
+    assert dask_run.ran == 4 and dask_run.failed == 0
+    local = [comparable(r) for r in run.results.records]
+    assert local == [comparable(r) for r in dask_run.results.records]
+    for r in run.results.records + dask_run.results.records:
+        assert r["timing"]["omp_num_threads"] == "1"
+        assert r["summary"]["steps"] == 40 and r["summary"]["varrho"] == 0.01
+        assert "solve_time_ms" in r["timing"] and "solve_time_ms" not in r["summary"]
+        assert r["monitors"] and all(m["verdict"] in ("holds", "fails", "inconclusive")
+                                     for m in r["monitors"].values())
+    # the four runs share one OCP structure: each worker built it once and reused it
+    assert sum(r["timing"]["ocp_reused"] for r in run.results.records) >= 1
+    # out of DOB (19)'s class at frequency scale 1.3, in it at 1.0
+    assert {r["params"]["disturbance.frequency_scale"]: r["derived"]["in_observer_class"]
+            for r in run.results.records} == {1.0: True, 1.3: False}
+
+
+@pytest.mark.slow
+def test_failure_files_replay_the_run_with_simulate(real_local, capsys):
+    f, d, run = real_local
+    res = run.results
+    failing = [r for r in res.records if r["verdict"] == "fails"]
+    rec = failing[0] if failing else res.records[0]
+    path = d / "local" / ("failures" if failing else "errors") / f"{rec['task_id']}.toml"
+    if not failing:  # no failure to replay: write the scenario as a failure file would be
+        path = d / "replay.toml"
+        res.scenario(rec["task_id"]).write_toml(path)
+    capsys.readouterr()
+    assert main(["simulate", "--scenario", str(path), "--controller",
+                 rec["params"]["controller"], "--duration", str(rec["params"]["duration"]),
+                 "--format", "json", "-q"]) in (0, 1)
+    replayed = json.loads(capsys.readouterr().out)
+    for key in ("final_tracking_error", "max_applied_constraint_index", "failed_steps",
+                "max_tracking_error_after_settling", "tightened_constraint_active_steps"):
+        assert replayed[key] == rec["summary"][key], key
+
+
+def test_controllers_and_solvers_match_the_simulator():
+    from drmpc_verify import campaign, mpc
+
+    assert campaign.CONTROLLERS == tuple(mpc.CONTROLLERS)
+    assert campaign.SOLVERS == tuple(mpc.SOLVERS)
 
 
 def test_worker_cache_builds_once_per_key():
