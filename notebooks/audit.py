@@ -53,7 +53,15 @@ from drmpc_verify import model
 from drmpc_verify.certificate import certify
 from drmpc_verify.conditions import analyse
 from drmpc_verify.observer import design_observer
-from drmpc_verify.report import emit_summary, layer_status, md, md_table
+from drmpc_verify.report import (
+    cached_simulate,
+    emit_summary,
+    layer_status,
+    md,
+    md_table,
+    minmax_duration,
+    sec6_claims,
+)
 from drmpc_verify.scenario import LAMBDA_R_READINGS, TIGHTENINGS, Reading, preset
 from drmpc_verify.terminal import terminal_control
 
@@ -530,36 +538,99 @@ for name in PAPER:
 HAVE_SIM, MISSING_SIM = layer_status("drmpc_verify.sim:simulate")
 HAVE_MON, MISSING_MON = layer_status("drmpc_verify.monitors:monitor",
                                     "drmpc_verify.sim:simulate")
-SIM_RUNS = {}
-if not HAVE_MON:
+# The closed-loop runs: the paper's presets with DRMPC (the same runs as the reproduction
+# report, shared through the build's cache), paper-dob14 also under the reading under which
+# its design certifies (symmetric / tightened), and the baselines on paper-dob19.
+SIM_RUNS, MON_RUNS, BASE = {}, {}, {}
+if HAVE_SIM:
+    for name, sc in PAPER.items():
+        dur = float(DURATION) if DURATION else sc.simulation.duration
+        SIM_RUNS[name] = (sc, cached_simulate(sc, CACHE_DIR, controller="drmpc", duration=dur))
+    sc_alt = sc14.with_reading("symmetric", "tightened")
+    dur = float(DURATION) if DURATION else sc_alt.simulation.duration
+    MON_RUNS = dict(SIM_RUNS)
+    MON_RUNS["paper-dob14 (symmetric/tightened)"] = (
+        sc_alt, cached_simulate(sc_alt, CACHE_DIR, controller="drmpc", duration=dur))
+    bsc, brun = SIM_RUNS["paper-dob19"]
+    bdur = float(brun.metadata["duration"])
+    BASE["robust"] = cached_simulate(bsc, CACHE_DIR, controller="robust", duration=bdur)
+    BASE["minmax"] = cached_simulate(bsc, CACHE_DIR, controller="minmax",
+                                     duration=minmax_duration(bdur, QUICK))
+
+if HAVE_MON:
+    from drmpc_verify.monitors import monitor
+
+    REPORTS = {n: monitor(r, scenario=sc) for n, (sc, r) in MON_RUNS.items()}
+    first = next(iter(REPORTS.values()))
+    for mname in first.names:
+        tr0 = first[mname]
+        if tr0.kind not in ("theorem", "proof", "claim"):
+            continue  # "stronger" monitors test beliefs the paper does not state
+        per, ev = {}, []
+        for run_name, rep in REPORTS.items():
+            if mname not in rep:
+                continue
+            tr = rep[mname]
+            sc_run = MON_RUNS[run_name][0]
+            rdg = f"{sc_run.reading.tightening}/{sc_run.reading.lambda_r}"
+            if tr.n_evaluated == 0:
+                ev.append(f"{run_name}: not evaluated")
+                continue
+            v = "refuted" if tr.ever_failed else "reproduced"
+            if per.get(rdg) != "refuted":
+                per[rdg] = v
+            ev.append(f"{run_name}: " + (
+                f"fails first at t = {tr.first_failure_time:.3g} s, {int(tr.failed.sum())} of "
+                f"{tr.n_evaluated} steps, worst margin {tr.worst_margin:.3g}" if tr.ever_failed
+                else f"holds at all {tr.n_evaluated} steps (worst margin {tr.worst_margin:.3g})"))
+        if not per:
+            claim(S, f"{tr0.statement} [`{mname}`]", tr0.reference,
+                  "; ".join(ev) or "not evaluated on these runs", "not checkable")
+            continue
+        v, rd_ = combine(per)
+        claim(S, f"{tr0.statement} [`{mname}`, {tr0.kind}]", tr0.reference,
+              "; ".join(ev) + (f". {tr0.note}" if tr0.note else "")
+              + f" (online monitor, q² = max Q, {first.settings.get('q_reading', 'sqrt')} reading)",
+              v, rd_)
+else:
     for text, where in (("(34): ‖ξ_f(t_{k+1}) − ξ̃*(t_{k+1}|t_k)‖ ≤ e^{aδ} ∫ ‖e_dv‖ along the "
                          "closed loop", "(34)"),
                         ("(36): the shifted candidate ends in Ω_r at every step", "(35)-(36)"),
                         ("(49): the decrease bound of V along the closed loop", "(43)-(49)")):
-        claim(S, text, where, f"the monitors layer ({', '.join(MISSING_MON)}) is not in this "
+        claim(S, text, where, f"the monitors layer ({'; '.join(MISSING_MON)}) is not in this "
                               "build of the toolkit", "not checkable")
 
 # %% [markdown]
 # ## E. Qualitative statements of Sec. VI
+#
+# From the closed-loop runs of the presets (the scenario's reading, shift / literal), with
+# the criteria stated in each row; the reproduction report shows the figures.
 
 # %% tags=["remove-input"]
 S = "E. Sec. VI statements"
-SEC6 = [
-    ("Fig. 3: the DOB (14) estimation error is bounded and converges to a neighbourhood of the "
-     "origin; the static error depends on the derivative of the disturbance", "Sec. VI, Fig. 3"),
-    ("Fig. 4: the tightened input constraint (26) is active over t ∈ [0, 0.7 s]",
-     "Sec. VI, Fig. 4"),
-    ("Fig. 4: during that interval the applied input satisfies u_f ∈ U", "Sec. VI, Fig. 4"),
-    ("Fig. 5: the closed loop with DOB (14) is stable", "Sec. VI, Fig. 5"),
-    ("Fig. 6: the DOB (19) estimate approaches the disturbance asymptotically", "Sec. VI, Fig. 6"),
-    ("Fig. 7: (26) is active over t ∈ [0, 0.7 s] and u_f ∈ U (DOB (19))", "Sec. VI, Fig. 7"),
-    ("Fig. 8: p_rf and p_fe converge to the origin (DOB (19))", "Sec. VI, Fig. 8"),
-    ("Figs. 9-10: robust MPC [34] and min-max MPC [35] have smoother inputs and track worse",
-     "Sec. VI, Figs. 9-10"),
-]
-if not HAVE_SIM:
+if HAVE_SIM:
+    durs = sorted({float(r.metadata["duration"]) for _, r in SIM_RUNS.values()})
+    for c in sec6_claims(SIM_RUNS, BASE, reference_run="paper-dob19"):
+        claim(S, c["claim"], c["where"],
+              c["evidence"] + f" (runs of {', '.join(f'{d:g}' for d in durs)} s)", c["verdict"])
+else:
+    SEC6 = [
+        ("Fig. 3: the DOB (14) estimation error is bounded and converges to a neighbourhood of "
+         "the origin; the static error depends on the derivative of the disturbance",
+         "Sec. VI, Fig. 3"),
+        ("Fig. 4: the tightened input constraint (26) is active over t ∈ [0, 0.7 s]",
+         "Sec. VI, Fig. 4"),
+        ("Fig. 4: during that interval the applied input satisfies u_f ∈ U", "Sec. VI, Fig. 4"),
+        ("Fig. 5: the closed loop with DOB (14) is stable", "Sec. VI, Fig. 5"),
+        ("Fig. 6: the DOB (19) estimate approaches the disturbance asymptotically",
+         "Sec. VI, Fig. 6"),
+        ("Fig. 7: (26) is active over t ∈ [0, 0.7 s] and u_f ∈ U (DOB (19))", "Sec. VI, Fig. 7"),
+        ("Fig. 8: p_rf and p_fe converge to the origin (DOB (19))", "Sec. VI, Fig. 8"),
+        ("Figs. 9-10: robust MPC [34] and min-max MPC [35] have smoother inputs and track worse",
+         "Sec. VI, Figs. 9-10"),
+    ]
     for text, where in SEC6:
-        claim(S, text, where, f"the closed-loop simulator ({', '.join(MISSING_SIM)}) is not in "
+        claim(S, text, where, f"the closed-loop simulator ({'; '.join(MISSING_SIM)}) is not in "
                               "this build of the toolkit", "not checkable")
 claim(S, "Sec. VI-B: on the E-puck, DOB (19) tracks better than DOB (14); the residual error is "
          "due to positioning noise", "Sec. VI-B, Figs. 11-13",

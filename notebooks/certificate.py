@@ -131,11 +131,13 @@ for name, certs in CERTS.items():
 # %% [markdown]
 # ## The admissible (varrho, eps) region
 #
-# For each reading, the certificate is evaluated on a grid over (`varrho`, `eps`) and the
-# margin of every condition that depends on them is interpolated (the margins are smooth,
-# nearly affine functions of `varrho` and `eps`, so their zero lines are accurate even on a
-# coarse grid).  Light shading: every condition that the paper *states* holds; dark shading:
-# every condition, including the proof obligations and Remark 2.  The dashed line is the
+# For each reading, the margin of every condition that depends on (`varrho`, `eps`) is
+# evaluated on a grid: with the design API's vectorised region map (a float transcription
+# of the certificate's conditions, cross-checked here against the certificate itself), or,
+# without it, on a coarse grid of certificates with the margins interpolated (they are
+# nearly affine in `varrho` and `eps`, so their zero lines are accurate).  Light shading:
+# every condition that the paper *states* holds; dark shading: every condition, including
+# the proof obligations and Remark 2.  The dashed line is the
 # paper's `eps`; the paper prints no `varrho`, so its choice is a line, not a point.  The
 # star is the certificate's witness (largest smallest normalized margin, `eps` free).
 # Conditions that do not depend on (`varrho`, `eps`) and fail exclude the whole plane; they
@@ -143,18 +145,18 @@ for name, certs in CERTS.items():
 
 # %% tags=["remove-input"]
 try:
-    from drmpc_verify import design as _design  # noqa: F401
+    from drmpc_verify.design import region_map
 
-    HAVE_DESIGN_MAP = hasattr(_design, "region_map")
+    HAVE_DESIGN_MAP = True
 except ImportError:
     HAVE_DESIGN_MAP = False
 
-NV = NE = 3 if QUICK else 6
+NV = NE = 3 if QUICK else 6  # certificate grid when the design API's map is not available
 COLORS = plt.rcParams["axes.prop_cycle"].by_key()["color"]
 
 
 def margin_grid(sc, rd, vs, es):
-    """Margins (mid) and verdicts of the (varrho, eps)-dependent conditions on the grid."""
+    """Margins (mid) and verdicts of the (varrho, eps)-dependent conditions, certificate grid."""
     marg, verd, meta = {}, {}, {}
     static_fail = set()
     for i, v in enumerate(vs):
@@ -171,38 +173,80 @@ def margin_grid(sc, rd, vs, es):
     return marg, verd, meta, sorted(static_fail)
 
 
-def region(sc, rd, ax, witness, eps_paper, v_hi):
+def cross_check(sc, rd, fv, fe, margins, nodes):
+    """Verdicts of the design map's margins against the certificate at grid nodes ``(i, j)``."""
+    bad, n = [], 0
+    for i, j in nodes:
+        an = analyse(sc, reading=rd, varrho=float(fv[i]), eps=float(fe[j]))
+        for c in an.conditions:
+            if c.id not in margins or c.verdict == "inconclusive":
+                continue
+            m = margins[c.id][i, j]
+            if not np.isfinite(m):
+                continue
+            n += 1
+            if (m >= 0) != (c.verdict == "holds"):
+                bad.append(c.id)
+    return n, bad
+
+
+def region(sc, rd, ax, witness, eps_paper, v_hi, cert):
     v_w, e_w = witness
     e_lo = min(e_w, eps_paper if eps_paper is not None else e_w)
     e_hi = max(e_w, eps_paper if eps_paper is not None else e_w)
-    vs = np.linspace(0.0, 1.4 * max(v_w, v_hi, 0.005), NV)
-    es = np.linspace(e_lo - 0.002, e_hi + 0.002, NE)
-    marg, verd, meta, static_fail = margin_grid(sc, rd, vs, es)
-    fv = np.linspace(vs[0], vs[-1], 241)
-    fe = np.linspace(es[0], es[-1], 241)
+    v_range = (0.0, 1.4 * max(v_w, v_hi, 0.005))
+    e_range = (e_lo - 0.002, e_hi + 0.002)
+    meta = {c.id: c.source for c in cert.conditions}
+    static_fail = sorted(c.id for c in cert.conditions if not c.depends_on
+                         and c.verdict != "holds")
+    if HAVE_DESIGN_MAP:
+        rm = region_map(sc, reading=rd, n=161 if QUICK else 241, varrho_range=v_range,
+                        eps_range=e_range)
+        fv, fe = rm.varrho, rm.eps
+        grids = {cid: np.asarray(m).T for cid, m in rm.margins.items()}  # -> (varrho, eps)
+        iw, jw = int(np.argmin(np.abs(fv - v_w))), int(np.argmin(np.abs(fe - e_w)))
+        pts = [(iw, jw)] + ([] if QUICK else [(i, j) for i in (len(fv) // 2, len(fv) - 1)
+                                              for j in (0, len(fe) // 2, len(fe) - 1)])
+        checked, mismatch = cross_check(sc, rd, fv, fe, grids, pts)
+        source = (f"design API region map, {len(fv)}x{len(fe)} grid; cross-checked against "
+                  f"the certificate at {len(pts)} grid node(s): {checked} verdicts, "
+                  f"{len(mismatch)} mismatches" + (f" ({', '.join(sorted(set(mismatch)))})"
+                                                    if mismatch else ""))
+    else:
+        vs = np.linspace(*v_range, NV)
+        es = np.linspace(*e_range, NE)
+        marg, verd, _, _ = margin_grid(sc, rd, vs, es)
+        fv, fe = np.linspace(*v_range, 241), np.linspace(*e_range, 241)
+        FV0, FE0 = np.meshgrid(fv, fe, indexing="ij")
+        pts = np.stack([FV0.ravel(), FE0.ravel()], axis=1)
+        grids = {}
+        for cid, M in marg.items():
+            vals = set(verd[cid].ravel())
+            if len(vals) == 1:  # same verdict everywhere on the window
+                grids[cid] = np.full(FV0.shape, 1.0 if vals == {"holds"} else -1.0)
+            else:
+                f = RegularGridInterpolator((vs, es), np.where(np.isfinite(M), M, -1.0))
+                grids[cid] = f(pts).reshape(FV0.shape)
+        source = f"{NV}x{NE} grid of certificates, margins interpolated"
+        mismatch = []
     FV, FE = np.meshgrid(fv, fe, indexing="ij")
-    pts = np.stack([FV.ravel(), FE.ravel()], axis=1)
     ok_paper = np.ones(FV.shape, dtype=bool)
     ok_all = np.ones(FV.shape, dtype=bool)
     handles = []
-    for k, (cid, M) in enumerate(marg.items()):
-        vals = set(verd[cid].ravel())
-        if len(vals) == 1:  # same verdict on the whole window: no boundary inside it
-            good = np.full(FV.shape, vals == {"holds"})
-        else:
-            Mi = np.where(np.isfinite(M), M, -1.0)
-            f = RegularGridInterpolator((vs, es), Mi)
-            good = f(pts).reshape(FV.shape) >= 0
+    for k, (cid, M) in enumerate(grids.items()):
+        M = np.where(np.isfinite(M), M, -1.0)
+        good = M >= 0
+        if np.nanmin(M) < 0 < np.nanmax(M):
             col = COLORS[k % len(COLORS)]
-            ax.contour(FV, FE, f(pts).reshape(FV.shape), levels=[0.0], colors=[col],
-                       linewidths=1.2)
+            ax.contour(FV, FE, M, levels=[0.0], colors=[col], linewidths=1.2)
             handles.append(Line2D([], [], color=col, label=f"{cid} = 0"))
         ok_all &= good
-        if meta[cid] == "paper":
+        if meta.get(cid) == "paper":
             ok_paper &= good
     shade = np.where(ok_all, 2, np.where(ok_paper, 1, 0)).astype(float)
-    ax.contourf(FV, FE, shade, levels=[0.5, 1.5, 2.5], colors=["#b7e4b0", "#3c9a3c"],
-                alpha=0.8)
+    if shade.max() > 0:
+        ax.contourf(FV, FE, shade, levels=[0.5, 1.5, 2.5], colors=["#b7e4b0", "#3c9a3c"],
+                    alpha=0.8)
     if eps_paper is not None:
         ax.axhline(eps_paper, color="k", ls="--", lw=1)
         handles.append(Line2D([], [], color="k", ls="--", label=f"paper eps = {eps_paper:g}"))
@@ -210,6 +254,8 @@ def region(sc, rd, ax, witness, eps_paper, v_hi):
     handles.append(Line2D([], [], marker="*", color="k", ls="none", label="witness"))
     handles.append(plt.Rectangle((0, 0), 1, 1, color="#b7e4b0", label="paper's conditions hold"))
     handles.append(plt.Rectangle((0, 0), 1, 1, color="#3c9a3c", label="all conditions hold"))
+    ax.set_xlim(*v_range)
+    ax.set_ylim(*e_range)
     ax.set_xlabel("varrho (m/s)")
     ax.set_ylabel("eps (m)")
     title = rlabel(rd)
@@ -219,7 +265,7 @@ def region(sc, rd, ax, witness, eps_paper, v_hi):
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2,
               framealpha=0.9)
     return {"paper_area": float(ok_paper.mean()), "all_area": float(ok_all.mean()),
-            "static_fail": static_fail}
+            "static_fail": static_fail, "source": source, "mismatch": sorted(set(mismatch))}
 
 
 REGION = {}
@@ -231,10 +277,13 @@ for name, sc in SCENARIOS.items():
         w = certify(sc.replace({"design": {}}), reading=rd).analysis
         fixed = CERTS[name][rlabel(rd)].analysis
         v_hi = max([b for _, b in fixed.feasible_varrho_paper] + [fixed.varrho])
-        REGION[name][rlabel(rd)] = region(sc, rd, ax, (w.varrho, w.eps), sc.eps, v_hi)
-    fig.suptitle(f"{name}: admissible (varrho, eps) region under each reading "
-                 f"({NV}x{NE} grid of certificates)")
+        REGION[name][rlabel(rd)] = region(sc, rd, ax, (w.varrho, w.eps), sc.eps, v_hi, fixed)
+    fig.suptitle(f"{name}: admissible (varrho, eps) region under each reading")
     plt.show()
+    display(md(f"`{name}`: " + "; ".join(
+        f"{r}: {v['source']}; shaded share of the window: paper's conditions "
+        f"{100 * v['paper_area']:.2f} %, all {100 * v['all_area']:.2f} %"
+        for r, v in REGION[name].items())))
 
 # %% tags=["remove-input"]
 rows = []

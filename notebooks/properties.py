@@ -14,10 +14,13 @@
 # %% [markdown]
 # # Properties and counterexamples
 #
-# What the property-based falsification (`drmpc-verify falsify`, `drmpc_verify.monitors`)
-# found: each property of the paper's theorems that the monitors check online, whether a
-# counterexample was found, and every stored counterexample (`tests/counterexamples/*.toml`)
-# replayed in the closed loop and plotted.
+# What the property-based falsification (`drmpc-verify falsify`, built on the online monitors
+# of `drmpc_verify.monitors`) found.  Each claim is a statement of the paper (its theorems,
+# the steps of their proofs, Remark 2) or a belief stronger than the theorems; a
+# counterexample is a scenario (design, initial state and disturbance) on which the claim's
+# monitors fail.  The stored counterexamples (`tests/counterexamples/*.toml`, each with its
+# JSON report) are replayed here in the closed loop: the claim is evaluated again, the
+# deciding monitor is plotted against its tolerance, and the run is shown.
 
 # %% tags=["parameters"]
 SCENARIO_FILES = {}
@@ -25,18 +28,143 @@ SOURCE = "presets"
 QUICK = False
 DURATION = None
 CACHE_DIR = None
+COUNTEREXAMPLES_DIR = None  # default: tests/counterexamples of the source tree
 
 # %% tags=["remove-input"]
+import json
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
 from IPython.display import display
 
-from drmpc_verify.report import emit_summary, layer_status, load_scenarios, md
+from drmpc_verify.report import (
+    default_notebooks_dir,
+    emit_summary,
+    fmt,
+    layer_status,
+    load_scenarios,
+    md,
+    md_table,
+)
 
-LAYER_OK, MISSING = layer_status("drmpc_verify.monitors:monitor",
-                                 "drmpc_verify.sim:simulate")
+plt.rcParams.update({"figure.dpi": 100, "axes.grid": True, "grid.alpha": 0.3,
+                     "legend.fontsize": 8, "axes.titlesize": 10})
+
+LAYER_OK, MISSING = layer_status("drmpc_verify.falsify:evaluate_claim",
+                                 "drmpc_verify.monitors:monitor", "drmpc_verify.sim:simulate")
 SCENARIOS = load_scenarios(SCENARIO_FILES)
+CX_DIR = Path(COUNTEREXAMPLES_DIR) if COUNTEREXAMPLES_DIR else \
+    default_notebooks_dir().parent / "tests" / "counterexamples"
 if not LAYER_OK:
-    display(md(f"**The falsification layer ({', '.join(MISSING)}) is not in this build of the "
-               "toolkit**: this report has nothing to show yet. It is built against the "
-               "documented monitors and `drmpc-verify falsify` and will fill in when they exist."))
-    emit_summary(f"not built: falsification layer missing ({', '.join(MISSING)})",
+    display(md(f"**The falsification layer ({'; '.join(MISSING)}) is not in this build of the "
+               "toolkit**: no counterexample can be replayed. This report is built against "
+               "`drmpc_verify.falsify` (`evaluate_claim`, `closed_loop`) and the monitors, and "
+               "fills in when they exist."))
+    emit_summary(f"not built: falsification layer missing ({'; '.join(MISSING)})",
                  status="layer-missing", missing=MISSING)
+
+# %% [markdown]
+# ## The claims
+
+# %% tags=["remove-input"]
+if LAYER_OK:
+    from drmpc_verify.falsify import CLAIMS
+
+    rows = [[f"`{c.name}`", c.kind, c.reference, c.statement, ", ".join(c.monitors) or "(own)"]
+            for c in CLAIMS.values()]
+    n_paper = sum(c.kind in ("theorem", "proof", "claim") for c in CLAIMS.values())
+    display(md(f"{len(CLAIMS)} claims ({n_paper} from the paper, the others stronger beliefs "
+               "or analytic properties):\n\n"
+               + md_table(["claim", "kind", "reference", "statement", "monitors"], rows)))
+
+# %% [markdown]
+# ## Stored counterexamples, replayed
+
+# %% tags=["remove-input"]
+REPLAYS = []
+if LAYER_OK:
+    from drmpc_verify.falsify import closed_loop, evaluate_claim, get_claim
+    from drmpc_verify.scenario import load_scenario
+
+    reports = sorted(CX_DIR.glob("*.json")) if CX_DIR.is_dir() else []
+    if not reports:
+        display(md(f"No stored counterexample in `{CX_DIR}`: the falsification runs whose "
+                   "results are kept there found none, or none has been stored yet."))
+    for rp in reports:
+        rep = json.loads(rp.read_text(encoding="utf-8"))
+        toml = rp.with_name(rep.get("scenario_file", rp.stem + ".toml"))
+        name = rep.get("property", rp.stem)
+        if not toml.exists():
+            REPLAYS.append({"file": rp.name, "property": name, "status": "scenario file missing"})
+            continue
+        sc = load_scenario(toml)
+        claim = get_claim(name)
+        out = evaluate_claim(name, sc)
+        REPLAYS.append({"file": toml.name, "property": name, "kind": claim.kind,
+                        "reference": claim.reference, "stored_margin": rep.get("margin"),
+                        "replayed_margin": out.margin, "still_fails": bool(out.failed),
+                        "monitor": out.monitor, "first_failure_time": out.first_failure_time,
+                        "scenario": sc, "claim": claim, "outcome": out,
+                        "examples_tried": rep.get("examples_tried"), "seed": rep.get("seed")})
+    if REPLAYS:
+        rows = [[f"`{r['file']}`", f"`{r['property']}`", r.get("kind", "—"),
+                 r.get("reference", "—"), fmt(r.get("stored_margin")),
+                 fmt(r.get("replayed_margin")),
+                 ("❌ still refutes" if r.get("still_fails") else "✅ no longer fails")
+                 if "still_fails" in r else r["status"],
+                 r.get("monitor") or "—", fmt(r.get("first_failure_time"))]
+                for r in REPLAYS]
+        display(md(md_table(["file", "claim", "kind", "reference", "stored margin",
+                             "replayed margin", "replay", "deciding monitor",
+                             "first failure t (s)"], rows)))
+
+# %% tags=["remove-input"]
+if LAYER_OK:
+    from drmpc_verify.model import reference_pose, tracking_error
+    from drmpc_verify.monitors import run_data_from_result
+
+    for r in REPLAYS:
+        if "outcome" not in r:
+            continue
+        sc, claim, out = r["scenario"], r["claim"], r["outcome"]
+        fig, axes = plt.subplots(1, 2, figsize=(12, 3.8))
+        ax = axes[0]
+        if claim.monitors and claim.evaluator is None:
+            res, mrep = closed_loop(sc, q_reading=claim.q_reading)
+            mon = out.monitor or claim.monitors[0]
+            tr = mrep[mon]
+            ax.plot(tr.t, tr.margin, label=f"margin of {mon}")
+            ax.plot(tr.t, -tr.tol, "k--", lw=0.8, label="−tolerance (fails below)")
+            if tr.first_failure_time is not None:
+                ax.axvline(tr.first_failure_time, color="C3", ls=":",
+                           label=f"first failure t = {tr.first_failure_time:.3g} s")
+            ax.set_ylabel("margin = rhs − lhs (units of the inequality)")
+            ax.set_title(f"{r['property']}: {tr.reference}")
+            ax.legend()
+            run = run_data_from_result(res)
+            xr = reference_pose(run.t, sc.reference.pose0, sc.reference.vr, sc.reference.wr)
+            p, _ = tracking_error(run.xi[: len(run.t)], xr)
+            axes[1].plot(run.t, np.linalg.norm(p, axis=1), label="‖p_rf‖")
+            axes[1].set_ylabel("‖p_rf‖ (m)")
+            axes[1].set_title(f"the run of {r['file']}")
+            axes[1].legend()
+        else:
+            ax.text(0.5, 0.5, f"{r['property']}: evaluated by its own procedure\n"
+                              f"margin {fmt(out.margin)}", ha="center", va="center",
+                    transform=ax.transAxes)
+            axes[1].set_visible(False)
+        ax.set_xlabel("t (s)")
+        axes[1].set_xlabel("t (s)")
+        fig.tight_layout()
+        plt.show()
+
+# %% tags=["remove-input"]
+if LAYER_OK:
+    n = len([r for r in REPLAYS if "outcome" in r])
+    still = sum(1 for r in REPLAYS if r.get("still_fails"))
+    paper = sorted({r["property"] for r in REPLAYS if r.get("still_fails")
+                    and r.get("kind") in ("theorem", "proof", "claim")})
+    emit_summary(f"{n} stored counterexample(s), {still} still refute on replay"
+                 + (f"; paper claims refuted: {', '.join(paper)}" if paper else ""),
+                 counterexamples=n, still_failing=still, paper_claims_refuted=paper)
