@@ -36,43 +36,71 @@ _SOLVERS = ("fast", "ipopt", "fatrop", "sqp")
 def add_simulate_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``simulate`` sub-command to an ``argparse`` sub-parser collection."""
     p = subparsers.add_parser(
-        "simulate", help="run the closed loop (Algorithm 1) and summarise it",
+        "simulate",
+        help="run the closed loop (Algorithm 1) and summarise it",
         description="Simulate the closed loop of Algorithm 1 for a scenario: the true follower (3) "
-                    "with the scenario's disturbance, the DOB (14) or (19), and Problem 1 solved "
-                    "at every sampling instant (or a baseline controller). Prints a summary; "
-                    "optionally saves every recorded signal (-o FILE.npz) and a figure "
-                    "(--plot FILE.png). Exit status: 0 run completed; 1 run stopped early "
-                    "(Problem 1 infeasible at t0); 2 bad input (nothing written).")
+        "with the scenario's disturbance, the DOB (14) or (19), and Problem 1 solved "
+        "at every sampling instant (or a baseline controller). Prints a summary; "
+        "optionally saves every recorded signal (-o FILE.npz) and a figure "
+        "(--plot FILE.png). Exit status: 0 run completed; 1 run stopped early "
+        "(Problem 1 infeasible at t0); 2 bad input (nothing written).",
+    )
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--preset", metavar="NAME", help="built-in preset: paper-dob14 or paper-dob19 "
-                   "(default: paper-dob14)")
+    g.add_argument(
+        "--preset",
+        metavar="NAME",
+        help="built-in preset: paper-dob14 or paper-dob19 (default: paper-dob14)",
+    )
     g.add_argument("--scenario", metavar="FILE", help="scenario TOML file")
-    p.add_argument("--controller", default="drmpc", metavar="NAME",
-                   help="drmpc (Problem 1 + compensation (30), default), nominal (Problem 1, no "
-                        "compensation), robust (restricted constraints, in the spirit of [34]), "
-                        "minmax (scenario min-max, in the spirit of [35])")
-    p.add_argument("--duration", metavar="S", help="simulated seconds, a multiple of delta "
-                   "(default: the scenario's simulation.duration)")
-    p.add_argument("--solver", default="fast", metavar="NAME",
-                   help="fast (warm-started Newton, IPOPT for cold solves and fallback; default), "
-                        "ipopt, fatrop, sqp")
-    p.add_argument("--varrho", metavar="X", help="design bound varrho on the DOB error (26) "
-                   "(default: the scenario's, else the certificate's witness)")
+    p.add_argument(
+        "--controller",
+        default="drmpc",
+        metavar="NAME",
+        help="drmpc (Problem 1 + compensation (30), default), nominal (Problem 1, no "
+        "compensation), robust (restricted constraints, in the spirit of [34]), "
+        "minmax (scenario min-max, in the spirit of [35])",
+    )
+    p.add_argument(
+        "--duration",
+        metavar="S",
+        help="simulated seconds, a multiple of delta (default: the scenario's simulation.duration)",
+    )
+    p.add_argument(
+        "--solver",
+        default="fast",
+        metavar="NAME",
+        help="fast (warm-started Newton, IPOPT for cold solves and fallback; default), "
+        "ipopt, fatrop, sqp",
+    )
+    p.add_argument(
+        "--varrho",
+        metavar="X",
+        help="design bound varrho on the DOB error (26) "
+        "(default: the scenario's, else the certificate's witness)",
+    )
     p.add_argument("--eps", metavar="X", help="terminal radius eps (28) (default: the scenario's)")
     p.add_argument("-o", "--output", metavar="FILE.npz", help="save the run (.npz + JSON metadata)")
     p.add_argument("--plot", metavar="FILE.png", help="save a figure of the run (PNG)")
-    p.add_argument("--format", default="text", metavar="{json,text}",
-                   help="summary on stdout as text (default) or JSON")
-    p.add_argument("--settling-time", metavar="S",
-                   help="start of the 'after settling' window of the summary (default: a third "
-                        "of the duration)")
+    p.add_argument(
+        "--format",
+        default="text",
+        metavar="{json,text}",
+        help="summary on stdout as text (default) or JSON",
+    )
+    p.add_argument(
+        "--settling-time",
+        metavar="S",
+        help="start of the 'after settling' window of the summary (default: a third "
+        "of the duration)",
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_simulate)
     return p
 
 
-def _number(name: str, text: str | None, *, positive: bool = False, nonneg: bool = False
-            ) -> float | None:
+def _number(
+    name: str, text: str | None, *, positive: bool = False, nonneg: bool = False
+) -> float | None:
     if text is None:
         return None
     try:
@@ -143,9 +171,15 @@ def run_simulate(args: argparse.Namespace) -> int:
         v = _validate(args)
         from .sim import simulate
 
-        res = simulate(v["scenario"], controller=args.controller, duration=v["duration"],
-                       solver=args.solver, varrho=v["varrho"], eps=v["eps"],
-                       progress=_Progress(not args.quiet))
+        res = simulate(
+            v["scenario"],
+            controller=args.controller,
+            duration=v["duration"],
+            solver=args.solver,
+            varrho=v["varrho"],
+            eps=v["eps"],
+            progress=_Progress(not args.quiet),
+        )
         summ = res.summary(settling_time=v["settle"])
         # render everything before writing anything
         png = None

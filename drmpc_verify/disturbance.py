@@ -74,14 +74,14 @@ class SumOfSines:
     def value(self, t: Any) -> Any:
         t = np.asarray(t, dtype=float)
         out = np.full(t.shape, self.offset)
-        for A, c, ph in zip(self.amplitudes, self.frequencies, self.phases):
+        for A, c, ph in zip(self.amplitudes, self.frequencies, self.phases, strict=True):
             out = out + A * np.sin(c * t + ph)
         return out if out.ndim else float(out)
 
     def derivative(self, t: Any) -> Any:
         t = np.asarray(t, dtype=float)
         out = np.zeros(t.shape)
-        for A, c, ph in zip(self.amplitudes, self.frequencies, self.phases):
+        for A, c, ph in zip(self.amplitudes, self.frequencies, self.phases, strict=True):
             out = out + A * c * np.cos(c * t + ph)
         return out if out.ndim else float(out)
 
@@ -91,13 +91,20 @@ class SumOfSines:
 
     @property
     def sup_rate(self) -> float:
-        return float(sum(abs(a * c) for a, c in zip(self.amplitudes, self.frequencies)))
+        pairs = zip(self.amplitudes, self.frequencies, strict=True)
+        return float(sum(abs(a * c) for a, c in pairs))
 
     def to_dict(self) -> dict[str, Any]:
-        return {"kind": self.kind, "form": "offset + sum A sin(c t + phi)", "offset": self.offset,
-                "amplitudes": list(self.amplitudes), "frequencies": list(self.frequencies),
-                "phases": list(self.phases), "sup_abs_bound": self.sup_abs,
-                "sup_rate_bound": self.sup_rate}
+        return {
+            "kind": self.kind,
+            "form": "offset + sum A sin(c t + phi)",
+            "offset": self.offset,
+            "amplitudes": list(self.amplitudes),
+            "frequencies": list(self.frequencies),
+            "phases": list(self.phases),
+            "sup_abs_bound": self.sup_abs,
+            "sup_rate_bound": self.sup_rate,
+        }
 
 
 @dataclass(frozen=True, slots=True)
@@ -127,27 +134,42 @@ class CallableSignal:
         return {"kind": "callable", "name": self.name}
 
 
-def bounded_random_signal(eta: float, rate_bound: float, seed: int, *, n_terms: int = 8,
-                          freq_range: tuple[float, float] = (0.05, 1.0)) -> SumOfSines:
-    """Seeded random smooth signal with ``|d| <= eta`` and ``|d'| <= rate_bound`` by construction."""
+def bounded_random_signal(
+    eta: float,
+    rate_bound: float,
+    seed: int,
+    *,
+    n_terms: int = 8,
+    freq_range: tuple[float, float] = (0.05, 1.0),
+) -> SumOfSines:
+    """Seeded random smooth signal, ``|d| <= eta`` and ``|d'| <= rate_bound`` by construction."""
     if not (math.isfinite(eta) and eta > 0):
         raise ScenarioError("disturbance.eta", eta, "a finite number > 0", "Assumption 1")
     if not (math.isfinite(rate_bound) and rate_bound >= 0):
-        raise ScenarioError("disturbance.rate_bound", rate_bound, "a finite number >= 0",
-                            "Proposition 1")
+        raise ScenarioError(
+            "disturbance.rate_bound", rate_bound, "a finite number >= 0", "Proposition 1"
+        )
     rng = np.random.default_rng(seed)
     if rate_bound == 0.0:
-        return SumOfSines(amplitudes=(), frequencies=(), phases=(),
-                          offset=float(rng.uniform(-eta, eta)), kind="bounded-random")
+        return SumOfSines(
+            amplitudes=(),
+            frequencies=(),
+            phases=(),
+            offset=float(rng.uniform(-eta, eta)),
+            kind="bounded-random",
+        )
     a = rng.uniform(-1.0, 1.0, n_terms)
     c = rng.uniform(freq_range[0], freq_range[1], n_terms)
     ph = rng.uniform(0.0, 2 * math.pi, n_terms)
     kappa = min(eta / float(np.sum(np.abs(a))), rate_bound / float(np.sum(np.abs(a) * c)))
     # the triangle-inequality bounds must hold in floating point too: shave one ulp-ish
     kappa *= 1.0 - 1e-12
-    return SumOfSines(amplitudes=tuple(float(x) for x in kappa * a),
-                      frequencies=tuple(float(x) for x in c), phases=tuple(float(x) for x in ph),
-                      kind="bounded-random")
+    return SumOfSines(
+        amplitudes=tuple(float(x) for x in kappa * a),
+        frequencies=tuple(float(x) for x in c),
+        phases=tuple(float(x) for x in ph),
+        kind="bounded-random",
+    )
 
 
 def check_disturbance(dist: Disturbance) -> None:
@@ -162,9 +184,12 @@ def check_disturbance(dist: Disturbance) -> None:
     """
     if not (math.isfinite(dist.eta) and dist.eta > 0):
         raise ScenarioError("disturbance.eta", dist.eta, "a finite number > 0", "Assumption 1")
-    if dist.rate_bound is not None and not (math.isfinite(dist.rate_bound) and dist.rate_bound >= 0):
-        raise ScenarioError("disturbance.rate_bound", dist.rate_bound, "a finite number >= 0",
-                            "Proposition 1")
+    if dist.rate_bound is not None and not (
+        math.isfinite(dist.rate_bound) and dist.rate_bound >= 0
+    ):
+        raise ScenarioError(
+            "disturbance.rate_bound", dist.rate_bound, "a finite number >= 0", "Proposition 1"
+        )
     if dist.model == "harmonic":
         if not dist.terms:
             raise ScenarioError("disturbance.terms", [], "a non-empty list of terms", "(33)")
@@ -172,15 +197,23 @@ def check_disturbance(dist: Disturbance) -> None:
             for name in ("amplitude", "frequency", "phase"):
                 v = getattr(h, name)
                 if not math.isfinite(v) or (name != "phase" and v < 0):
-                    raise ScenarioError(f"disturbance.terms[{i}].{name}", v,
-                                        "a finite number" + ("" if name == "phase" else " >= 0"), "(33)")
+                    raise ScenarioError(
+                        f"disturbance.terms[{i}].{name}",
+                        v,
+                        "a finite number" + ("" if name == "phase" else " >= 0"),
+                        "(33)",
+                    )
     elif dist.model == "constant":
         if dist.value is None or not math.isfinite(dist.value):
             raise ScenarioError("disturbance.value", dist.value, "a finite number", "Assumption 1")
     elif dist.model == "bounded":
         if dist.rate_bound is None:
-            raise ScenarioError("disturbance.rate_bound", None,
-                                "a bound >= 0 on |d_v'| (the random signal needs it)", "Proposition 1")
+            raise ScenarioError(
+                "disturbance.rate_bound",
+                None,
+                "a bound >= 0 on |d_v'| (the random signal needs it)",
+                "Proposition 1",
+            )
     else:
         raise ScenarioError("disturbance.model", dist.model, "one of harmonic, bounded, constant")
 
@@ -190,9 +223,16 @@ def signal_from_scenario(scenario: Scenario) -> SumOfSines:
     dist = scenario.disturbance
     check_disturbance(dist)
     if dist.model == "harmonic":
-        A, c, ph = zip(*(h.as_sine() for h in dist.terms))
-        return SumOfSines(amplitudes=tuple(A), frequencies=tuple(c), phases=tuple(ph), kind="harmonic")
+        A, c, ph = zip(*(h.as_sine() for h in dist.terms), strict=True)
+        return SumOfSines(
+            amplitudes=tuple(A), frequencies=tuple(c), phases=tuple(ph), kind="harmonic"
+        )
     if dist.model == "constant":
-        return SumOfSines(amplitudes=(), frequencies=(), phases=(), offset=float(dist.value),  # type: ignore[arg-type]
-                          kind="constant")
+        return SumOfSines(
+            amplitudes=(),
+            frequencies=(),
+            phases=(),
+            offset=float(dist.value),  # type: ignore[arg-type]
+            kind="constant",
+        )
     return bounded_random_signal(dist.eta, float(dist.rate_bound), dist.seed)  # type: ignore[arg-type]

@@ -37,8 +37,9 @@ def cache_dir() -> Path:
     return base / f"casadi-{ca.__version__}"
 
 
-def compile_function(fun: Any, *, enable: bool = True, flags: tuple[str, ...] = ("-O2",)
-                     ) -> tuple[Any, str]:
+def compile_function(
+    fun: Any, *, enable: bool = True, flags: tuple[str, ...] = ("-O2",)
+) -> tuple[Any, str]:
     """Return ``(function, how)``: a compiled-and-loaded copy of ``fun`` or ``fun`` itself.
 
     ``how`` is ``"cached"``, ``"compiled"``, ``"disabled"`` or ``"unavailable: <reason>"``.
@@ -66,8 +67,11 @@ def compile_function(fun: Any, *, enable: bool = True, flags: tuple[str, ...] = 
                 c_file = Path(tmp) / f"{name}.c"
                 c_file.write_text(src)
                 out = Path(tmp) / f"{name}.so"
-                proc = subprocess.run([cc, *flags, "-fPIC", "-shared", str(c_file), "-o", str(out),
-                                       "-lm"], capture_output=True, text=True)
+                proc = subprocess.run(
+                    [cc, *flags, "-fPIC", "-shared", str(c_file), "-o", str(out), "-lm"],
+                    capture_output=True,
+                    text=True,
+                )
                 if proc.returncode != 0:
                     return fun, f"unavailable: compiler failed ({proc.stderr.strip()[:200]})"
                 os.replace(out, so)  # atomic: a concurrent builder sees all or nothing

@@ -26,7 +26,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .problem import TranscriptionOptions
-from .transcription import body_error, nodes_flow, quadrature_weights, reference_offset, running_cost
+from .transcription import (
+    body_error,
+    nodes_flow,
+    quadrature_weights,
+    reference_offset,
+    running_cost,
+)
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -47,20 +53,27 @@ class MinMaxProblem:
     lbg: np.ndarray
     ubg: np.ndarray
     n_w: int
-    idx_u0: np.ndarray                 # (2,)
-    idx_x: np.ndarray                  # (S, N, 3): x^s_1..x^s_N
-    idx_u: np.ndarray                  # (S, N-1, 2): u^s_1..u^s_{N-1}
+    idx_u0: np.ndarray  # (2,)
+    idx_x: np.ndarray  # (S, N, 3): x^s_1..x^s_N
+    idx_u: np.ndarray  # (S, N-1, 2): u^s_1..u^s_{N-1}
     idx_gamma: int
-    rollout: Any                       # Function (xi0, xr, U[2xN], d) -> (X[3xN+1], J, hN)
+    rows_in0: np.ndarray  # (2,) rows of (2) on the common first input
+    rows_in: np.ndarray  # (S, N-1, 2) rows of (2) on u^s_1..u^s_{N-1}
+    rows_gap: np.ndarray  # (S, N, 3) dynamics rows x^s_{j+1} - F
+    rows_end: np.ndarray  # (S, 2) terminal (28) and epigraph rows
+    rollout: Any  # Function (xi0, xr, U[2xN], d) -> (X[3xN+1], J, hN)
     sigma: float
     eps: float
     options: TranscriptionOptions
     info: dict[str, Any]
 
 
-def minmax_problem(scenario: Scenario, constants: Problem1Constants,
-                   opts: TranscriptionOptions | None = None,
-                   scenarios: tuple[float, ...] | None = None) -> MinMaxProblem:
+def minmax_problem(
+    scenario: Scenario,
+    constants: Problem1Constants,
+    opts: TranscriptionOptions | None = None,
+    scenarios: tuple[float, ...] | None = None,
+) -> MinMaxProblem:
     """Build the min-max scenario program (see the module docstring)."""
     import casadi as ca
 
@@ -76,18 +89,21 @@ def minmax_problem(scenario: Scenario, constants: Problem1Constants,
     eps = constants.eps
     wts = quadrature_weights(opts.quadrature, M, delta)
 
+    from .problem import _reference_symbolic
+
     x = ca.SX.sym("x", 3)
     u = ca.SX.sym("u", 2)
     xr = ca.SX.sym("xr", 3)
     d = ca.SX.sym("d")
-    stage_fns = []
-    for j in range(N):
-        xs = nodes_flow(x, u, delta, M, rho, opts.integrator, d)
-        L = 0
-        for i in range(M + 1):
-            L += wts[i] * running_cost(xs[i], u, reference_offset(xr, j * delta + i * delta / M, vr, wr),
-                                       P, Q, vr, rho)
-        stage_fns.append(ca.Function(f"mm_stage{j}", [x, u, xr, d], [xs[-1], L]))
+    sj = ca.SX.sym("s")
+    xs = nodes_flow(x, u, delta, M, rho, opts.integrator, d)
+    L = 0
+    for i in range(M + 1):
+        L += wts[i] * running_cost(
+            xs[i], u, _reference_symbolic(xr, sj + i * delta / M, vr, wr), P, Q, vr, rho
+        )
+    stage_fn = ca.Function("mm_stage", [x, u, xr, d, sj], [xs[-1], L])
+    stage_fns = [lambda xx, uu, rr, dd, j=j: stage_fn(xx, uu, rr, dd, j * delta) for j in range(N)]
     pN, _ = body_error(x, reference_offset(xr, T, vr, wr))
     term = ca.Function("mm_term", [x, xr], [0.5 * ca.sumsqr(pN), ca.sumsqr(pN) / eps**2])
 
@@ -104,6 +120,10 @@ def minmax_problem(scenario: Scenario, constants: Problem1Constants,
     S = len(ds)
     idx_x = np.zeros((S, N, 3), dtype=int)
     idx_u = np.zeros((S, max(N - 1, 0), 2), dtype=int)
+    rows_in = np.zeros((S, max(N - 1, 0), 2), dtype=int)
+    rows_gap = np.zeros((S, N, 3), dtype=int)
+    rows_end = np.zeros((S, 2), dtype=int)
+    ng = 2
     for si, dval in enumerate(ds):
         xk = xi0
         Js = 0
@@ -117,6 +137,8 @@ def minmax_problem(scenario: Scenario, constants: Problem1Constants,
                 g.append(input_rows(uk))
                 lbg += [-1.0, -1.0]
                 ubg += [1.0, 1.0]
+                rows_in[si, j - 1] = [ng, ng + 1]
+                ng += 2
             F, L = stage_fns[j](xk, uk, xr, dval)
             Js += L
             xn = ca.SX.sym(f"x{si}_{j + 1}", 3)
@@ -126,6 +148,8 @@ def minmax_problem(scenario: Scenario, constants: Problem1Constants,
             g.append(xn - F)
             lbg += [0.0] * 3
             ubg += [0.0] * 3
+            rows_gap[si, j] = [ng, ng + 1, ng + 2]
+            ng += 3
             xk = xn
         LN, hN = term(xk, xr)
         Js += LN
@@ -135,6 +159,8 @@ def minmax_problem(scenario: Scenario, constants: Problem1Constants,
         g.append(sig * (Js - gamma))
         lbg.append(-np.inf)
         ubg.append(0.0)
+        rows_end[si] = [ng, ng + 1]
+        ng += 2
     w.append(gamma)
     idx_gamma = nw
     nw += 1
@@ -150,9 +176,32 @@ def minmax_problem(scenario: Scenario, constants: Problem1Constants,
         X.append(F)
     LN, hN = term(X[-1], xr)
     rollout = ca.Function("mm_rollout", [xi0, xr, U, d], [ca.horzcat(*X), Jr + LN, hN])
-    return MinMaxProblem(N=N, delta=delta, T=T, scenarios=ds, nlp=nlp, lbg=np.array(lbg, float),
-                         ubg=np.array(ubg, float), n_w=nw, idx_u0=np.array([0, 1]), idx_x=idx_x,
-                         idx_u=idx_u, idx_gamma=idx_gamma, rollout=rollout, sigma=sig, eps=eps,
-                         options=opts,
-                         info={"input_set": "U", "state_constraint": False, "scenarios": list(ds),
-                               "terminal_radius": eps, "common_first_input": True})
+    return MinMaxProblem(
+        N=N,
+        delta=delta,
+        T=T,
+        scenarios=ds,
+        nlp=nlp,
+        lbg=np.array(lbg, float),
+        ubg=np.array(ubg, float),
+        n_w=nw,
+        idx_u0=np.array([0, 1]),
+        idx_x=idx_x,
+        idx_u=idx_u,
+        idx_gamma=idx_gamma,
+        rows_in0=np.array([0, 1]),
+        rows_in=rows_in,
+        rows_gap=rows_gap,
+        rows_end=rows_end,
+        rollout=rollout,
+        sigma=sig,
+        eps=eps,
+        options=opts,
+        info={
+            "input_set": "U",
+            "state_constraint": False,
+            "scenarios": list(ds),
+            "terminal_radius": eps,
+            "common_first_input": True,
+        },
+    )

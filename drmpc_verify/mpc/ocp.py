@@ -19,13 +19,14 @@ Solvers (``solver=``):
 * ``"fast"`` (default): cold solves (no previous optimum) by IPOPT ``tol 1e-10``;
   warm solves by the semi-smooth Newton method of :mod:`.ssn` from the shifted
   previous primal-dual solution, converged to ``1e-10`` in the KKT residual; if
-  Newton does not converge, IPOPT (warm, ``tol 1e-10``) from the same guess, and
-  the step is labelled ``method="ipopt-fallback"``.  For ``"minmax"`` (not a chain
-  problem) ``"fast"`` means warm-started IPOPT.
+  Newton does not converge, the cold IPOPT configuration (``tol 1e-10``) from the same
+  primal guess, and the step is labelled ``method="ipopt-fallback"``.  For ``"minmax"`` (not a chain
+  problem) ``"fast"`` and ``"ipopt"`` both mean IPOPT in the warm configuration, for the
+  cold solve too.
 * ``"ipopt"``: warm-started IPOPT (the plain configuration of the comparison).
 * ``"fatrop"``: fatrop with OCP structure detection (also for the cold solve).
-* ``"sqp"``: ``sqpmethod`` + ``hpipm`` (``qrqp`` for min-max); cold solves by IPOPT
-  (SQP from a cold start at ``t_0`` is not reliable here).
+* ``"sqp"``: ``sqpmethod`` + ``hpipm``; cold solves by IPOPT (SQP from a cold start at
+  ``t_0`` is not reliable here).  Not offered for ``"minmax"``.
 
 See :mod:`.backends` for every option.  Nothing raises on a failed solve: the
 returned :class:`OCPSolution` carries ``success``, ``status``, ``iterations`` and
@@ -40,6 +41,7 @@ candidate (31) (:meth:`OCP.candidate`).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -125,21 +127,42 @@ class OCPSolution:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe summary (no warm-start data)."""
-        m = {k: (None if v is None else (float(v) if np.ndim(v) == 0 else np.asarray(v).tolist()))
-             for k, v in self.margins.items()}
-        return {"t": self.t, "xi0": self.xi0.tolist(), "u": self.u.tolist(), "xi": self.xi.tolist(),
-                "p_rf": self.p_rf.tolist(), "J": self.J, "status": self.status,
-                "success": self.success, "iterations": self.iterations,
-                "solve_time": self.solve_time, "method": self.method, "margins": m}
+        m = {
+            k: (None if v is None else (float(v) if np.ndim(v) == 0 else np.asarray(v).tolist()))
+            for k, v in self.margins.items()
+        }
+        return {
+            "t": self.t,
+            "xi0": self.xi0.tolist(),
+            "u": self.u.tolist(),
+            "xi": self.xi.tolist(),
+            "p_rf": self.p_rf.tolist(),
+            "J": self.J,
+            "status": self.status,
+            "success": self.success,
+            "iterations": self.iterations,
+            "solve_time": self.solve_time,
+            "method": self.method,
+            "margins": m,
+        }
 
 
 class OCP:
     """A built OCP; use :func:`build_ocp`."""
 
-    def __init__(self, scenario: Scenario, constants: Problem1Constants, *, controller: str,
-                 solver: str, options: TranscriptionOptions, compile: bool = True,
-                 newton_tol: float = 1e-10, newton_max_iter: int = 10,
-                 minmax_scenarios: tuple[float, ...] | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        constants: Problem1Constants,
+        *,
+        controller: str,
+        solver: str,
+        options: TranscriptionOptions,
+        compile: bool = True,
+        newton_tol: float = 1e-10,
+        newton_max_iter: int = 10,
+        minmax_scenarios: tuple[float, ...] | None = None,
+    ) -> None:
         if controller not in CONTROLLERS:
             raise OptionError("controller", controller, list(CONTROLLERS))
         if solver not in SOLVERS:
@@ -158,6 +181,12 @@ class OCP:
         self._vr, self._wr = sc.reference.vr, sc.reference.wr
         self._k1, self._k2 = sc.terminal.k1, sc.terminal.k2
         self._pose_r0 = np.array(sc.reference.pose0, dtype=float)
+        # closed form of (1) relative to xi_r(t): offsets s_j = j delta, j = 0..N
+        s_off = np.arange(self.N + 1) * self.delta
+        half = 0.5 * self._wr * s_off
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sinc = np.where(np.abs(half) < 1e-8, 1.0 - half**2 / 6.0, np.sin(half) / half)
+        self._ref_s, self._ref_half, self._ref_vs = s_off, half, self._vr * s_off * sinc
         self.kind = "minmax" if controller == "minmax" else "chain"
         self.newton = None
         self.compiled = "n/a"
@@ -196,7 +225,9 @@ class OCP:
             else:  # fast
                 from .ssn import NewtonSolver
 
-                self._warm_solver = make_ipopt(nlp, "warm", tol=1e-10, name="ipopt_fallback")
+                # the fallback is the cold instance from the shifted primal guess: building a
+                # second IPOPT instance costs as much as the first (~0.6 s) for a rare event
+                self._warm_solver = self._cold
                 self.newton = NewtonSolver(prob, compile=compile, tol=tol, max_iter=max_iter)
                 self.compiled = self.newton.compiled
         # rollout: (xi0, xr, U[2xN]) -> (X[3xN+1], J, H[nh x N], hN)
@@ -212,8 +243,9 @@ class OCP:
             J += L
             Hs.append(h)
         LN, hN = prob.terminal(X[-1], xr)
-        self._rollout = ca.Function("rollout", [xi0, xr, U],
-                                    [ca.horzcat(*X), J + LN, ca.horzcat(*Hs), hN])
+        self._rollout = ca.Function(
+            "rollout", [xi0, xr, U], [ca.horzcat(*X), J + LN, ca.horzcat(*Hs), hN]
+        )
 
     def _build_minmax(self, scenarios: tuple[float, ...] | None) -> None:
         from .minmax import minmax_problem
@@ -221,31 +253,52 @@ class OCP:
         mm = minmax_problem(self.scenario, self.constants, self.options, scenarios)
         self.mm = mm
         self.info = dict(mm.info)
-        self._cold = None
+        if self.solver == "sqp":
+            raise OptionError(
+                "solver",
+                "sqp",
+                "fast, ipopt or fatrop for controller 'minmax' "
+                "(hpipm needs a chain-structured OCP; qrqp took seconds per solve "
+                "already on Problem 1)",
+            )
         if self.solver == "fatrop":
             self._cold = make_fatrop(mm.nlp, [], structured=False, name="fatrop_mm")
-            self._warm_solver = self._cold
         else:
-            self._cold = make_ipopt(mm.nlp, "cold", name="ipopt_cold_mm")
-            if self.solver == "sqp":
-                self._warm_solver = make_sqp(mm.nlp, structured=False, name="sqp_mm")
-            else:  # fast and ipopt
-                self._warm_solver = make_ipopt(mm.nlp, "warm", name="ipopt_warm_mm")
+            # one IPOPT instance (the warm configuration) for cold and warm solves: a second
+            # instance costs ~2 s to build and the warm configuration converges from cold too
+            self._cold = make_ipopt(mm.nlp, "warm", name="ipopt_mm")
+        self._warm_solver = self._cold
 
     # ------------------------------------------------------------------ helpers
     def reference(self, t: float) -> np.ndarray:
-        """``xi_r(t)`` (closed form of (1))."""
-        return model.reference_pose(float(t), self._pose_r0, self._vr, self._wr)
+        """``xi_r(t)`` (closed form of (1), as :func:`drmpc_verify.model.reference_pose`)."""
+        t = float(t)
+        x0, y0, th0 = self._pose_r0
+        half = 0.5 * self._wr * t
+        sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-8 else math.sin(half) / half
+        mid = th0 + half
+        return np.array(
+            [
+                x0 + self._vr * t * math.cos(mid) * sinc,
+                y0 + self._vr * t * math.sin(mid) * sinc,
+                th0 + self._wr * t,
+            ]
+        )
 
     def _p_rf(self, xi: np.ndarray, t: float) -> np.ndarray:
-        times = t + np.arange(xi.shape[0]) * self.delta
-        ref = model.reference_pose(times, self._pose_r0, self._vr, self._wr)
-        p, _ = model.tracking_error(xi, ref, "body")
-        return p
+        """Body-frame error (4) of predicted states ``xi[j]`` against ``xi_r(t + j delta)``."""
+        xr = self.reference(t)
+        n = xi.shape[0]
+        m = xr[2] + self._ref_half[:n]
+        rx = xr[0] + self._ref_vs[:n] * np.cos(m)
+        ry = xr[1] + self._ref_vs[:n] * np.sin(m)
+        c, s = np.cos(xi[:, 2]), np.sin(xi[:, 2])
+        dx, dy = rx - xi[:, 0], ry - xi[:, 1]
+        return np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)
 
     def _terminal_input(self, xN: np.ndarray, t_end: float) -> np.ndarray:
         """Terminal controller (13) at the predicted end state, reference at ``t_end``."""
-        ref = model.reference_pose(t_end, self._pose_r0, self._vr, self._wr)
+        ref = self.reference(t_end)
         p, th = model.tracking_error(xN, ref, "body")
         return terminal_control(p, th, self._k1, self._k2, self._vr, self._rho)
 
@@ -312,8 +365,11 @@ class OCP:
             margins_list.append(self._margins(U, p))
             if d == 0.0 or xi_nom is None:
                 xi_nom = xi
-        m = {"input": margins_list[0]["input"], "state": None,
-             "terminal": float(min(ml["terminal"] for ml in margins_list))}
+        m = {
+            "input": margins_list[0]["input"],
+            "state": None,
+            "terminal": float(min(ml["terminal"] for ml in margins_list)),
+        }
         return max(Js), m, xi_nom  # type: ignore[return-value]
 
     # ------------------------------------------------------------------ candidate (31)
@@ -340,9 +396,21 @@ class OCP:
             wd["XN"] = xi[-1].copy()
         else:
             wd = self._shift_minmax(prev, np.asarray(xi0, dtype=float))
-        return OCPSolution(t=float(t), xi0=_ro(xi0), u=_ro(u), xi=_ro(xi), p_rf=_ro(p), J=float(J),
-                           status=status, success=False, iterations=0, solve_time=0.0,
-                           method="candidate(31)", margins=margins, warm_data=wd)
+        return OCPSolution(
+            t=float(t),
+            xi0=_ro(xi0),
+            u=_ro(u),
+            xi=_ro(xi),
+            p_rf=_ro(p),
+            J=float(J),
+            status=status,
+            success=False,
+            iterations=0,
+            solve_time=0.0,
+            method="candidate(31)",
+            margins=margins,
+            warm_data=wd,
+        )
 
     # ------------------------------------------------------------------ warm start data
     def _shift(self, prev: OCPSolution, xi0: np.ndarray, t: float) -> dict[str, Any]:
@@ -351,8 +419,7 @@ class OCP:
         LAM, MU, MUN = wd["LAM"], wd["MU"], wd["MUN"]
         if abs(t - (prev.t + self.delta)) <= 1e-9 * max(1.0, abs(t)):
             u_last = self._terminal_input(XN, prev.t + self.T)
-            X, _, _, _ = self._rollout(XN, self.reference(t), np.tile(u_last[:, None], (1, self.N)))
-            xN_new = np.array(X.full())[:, 1]
+            xN_new = _exact_flow_np(XN, u_last, self.delta, self._rho)
             Zn = np.hstack([Z[:, 1:], np.r_[XN, u_last][:, None]])
             XNn = xN_new
             LAMn = np.hstack([LAM[:, 1:], LAM[:, -1:]])
@@ -381,23 +448,33 @@ class OCP:
         LAM = np.zeros((3, N + 1))
         LAM[:, 0] = lam[meta["idx_x0"]]
         LAM[:, 1:] = self._gap_sign * lam[meta["idx_gap"]].T
-        return {"Z": Z, "XN": w[-3:].copy(), "LAM": LAM, "MU": lam[meta["idx_h"]].T.copy(),
-                "MUN": lam[meta["idx_hN"]].copy()}
+        return {
+            "Z": Z,
+            "XN": w[-3:].copy(),
+            "LAM": LAM,
+            "MU": lam[meta["idx_h"]].T.copy(),
+            "MUN": lam[meta["idx_hN"]].copy(),
+        }
 
     def _shift_minmax(self, prev: OCPSolution, xi0: np.ndarray) -> dict[str, Any]:
+        """Shift every scenario's plan and multipliers by one step (last ones repeated)."""
         mm = self.mm
-        w = np.array(prev.warm_data.get("w", np.zeros(mm.n_w)), dtype=float).copy()
+        w = np.array(prev.warm_data.get("w", np.zeros(mm.n_w)), dtype=float)
         lam = np.array(prev.warm_data.get("lam_g", np.zeros(mm.lbg.size)), dtype=float)
-        wn = w.copy()
-        # common first input <- the d = 0 scenario's second input
+        if not (np.all(np.isfinite(w)) and np.all(np.isfinite(lam))):
+            w, lam = np.zeros(mm.n_w), np.zeros(mm.lbg.size)
+        wn, ln = w.copy(), lam.copy()
         s0 = mm.scenarios.index(0.0) if 0.0 in mm.scenarios else 0
         if mm.N > 1:
             wn[mm.idx_u0] = w[mm.idx_u[s0, 0]]
+            ln[mm.rows_in0] = lam[mm.rows_in[s0, 0]]
         for s in range(len(mm.scenarios)):
             if mm.N > 2:
                 wn[mm.idx_u[s, :-1].ravel()] = w[mm.idx_u[s, 1:].ravel()]
+                ln[mm.rows_in[s, :-1].ravel()] = lam[mm.rows_in[s, 1:].ravel()]
             wn[mm.idx_x[s, :-1].ravel()] = w[mm.idx_x[s, 1:].ravel()]
-        return {"w": wn, "lam_g": lam}
+            ln[mm.rows_gap[s, :-1].ravel()] = lam[mm.rows_gap[s, 1:].ravel()]
+        return {"w": wn, "lam_g": ln}
 
     # ------------------------------------------------------------------ solve
     def solve(self, xi0: Any, t: float, warm: OCPSolution | None = None) -> OCPSolution:
@@ -423,9 +500,16 @@ class OCP:
         if warm is None:
             w0 = np.zeros(self._nw)
             for j in range(self.N + 1):
-                w0[5 * j:5 * j + 3] = xi0
-            return self._solve_nlp(self._cold, w0, np.zeros(self._ng), xi0, t, xr,
-                                   "fatrop" if self.solver == "fatrop" else "ipopt-cold")
+                w0[5 * j : 5 * j + 3] = xi0
+            return self._solve_nlp(
+                self._cold,
+                w0,
+                np.zeros(self._ng),
+                xi0,
+                t,
+                xr,
+                "fatrop" if self.solver == "fatrop" else "ipopt-cold",
+            )
         wd = self._shift(warm, xi0, t)
         if self.newton is not None:
             res = self.newton.solve(wd["Z"], wd["XN"], wd["LAM"], wd["MU"], wd["MUN"], xi0, xr)
@@ -434,34 +518,90 @@ class OCP:
                 xi = np.vstack([res.Z[:3].T, res.XN[None, :]])
                 u = res.Z[3:].T
                 p = self._p_rf(xi, t)
-                return OCPSolution(t=t, xi0=_ro(xi0), u=_ro(u), xi=_ro(xi), p_rf=_ro(p),
-                                   J=float(res.J), status="Newton: converged", success=True,
-                                   iterations=res.iterations, solve_time=res.solve_time,
-                                   method="newton", margins=self._margins(u, p), warm_data=wd2)
+                return OCPSolution(
+                    t=t,
+                    xi0=_ro(xi0),
+                    u=_ro(u),
+                    xi=_ro(xi),
+                    p_rf=_ro(p),
+                    J=float(res.J),
+                    status="Newton: converged",
+                    success=True,
+                    iterations=res.iterations,
+                    solve_time=res.solve_time,
+                    method="newton",
+                    margins=self._margins(u, p),
+                    warm_data=wd2,
+                )
             w0, lam0 = self._to_nlp(wd)
             sol = self._solve_nlp(self._warm_solver, w0, lam0, xi0, t, xr, "ipopt-fallback")
-            return OCPSolution(t=t, xi0=sol.xi0, u=sol.u, xi=sol.xi, p_rf=sol.p_rf, J=sol.J,
-                               status=f"Newton: {res.status}; IPOPT: {sol.status}",
-                               success=sol.success, iterations=res.iterations + sol.iterations,
-                               solve_time=res.solve_time + sol.solve_time, method=sol.method,
-                               margins=sol.margins, warm_data=sol.warm_data)
+            return OCPSolution(
+                t=t,
+                xi0=sol.xi0,
+                u=sol.u,
+                xi=sol.xi,
+                p_rf=sol.p_rf,
+                J=sol.J,
+                status=f"Newton: {res.status}; IPOPT: {sol.status}",
+                success=sol.success,
+                iterations=res.iterations + sol.iterations,
+                solve_time=res.solve_time + sol.solve_time,
+                method=sol.method,
+                margins=sol.margins,
+                warm_data=sol.warm_data,
+            )
         w0, lam0 = self._to_nlp(wd)
         return self._solve_nlp(self._warm_solver, w0, lam0, xi0, t, xr, self.solver)
 
     def _call(self, solver: Any, **kw: Any) -> tuple[dict[str, Any], dict[str, Any]]:
-        if self.solver in ("fatrop", "sqp"):
-            with quiet_stdout():
+        """Call an nlpsol; an exception inside the solver becomes a failed status."""
+        try:
+            if self.solver in ("fatrop", "sqp"):
+                with quiet_stdout():
+                    out = solver(**kw)
+            else:
                 out = solver(**kw)
-        else:
-            out = solver(**kw)
-        return out, solver.stats()
+        except RuntimeError as exc:
+            msg = str(exc).strip().splitlines()[-1][:160] if str(exc).strip() else "RuntimeError"
+            nan = np.full(int(kw["x0"].size), np.nan)
+            return (
+                {"x": nan, "lam_g": np.full(int(kw["lbg"].size), np.nan), "f": np.nan},
+                {
+                    "success": False,
+                    "return_status": f"exception in solver: {msg}",
+                    "iter_count": -1,
+                },
+            )
+        st = dict(solver.stats())
+        rs = st.get("return_status")
+        if not isinstance(rs, str):  # fatrop reports an integer flag
+            flag = st.get("fatrop", {}).get("return_flag", rs)
+            st["return_status"] = f"fatrop return_flag {flag}" + (
+                "" if st.get("success") else " (not converged)"
+            )
+        return out, st
 
-    def _solve_nlp(self, solver: Any, w0: np.ndarray, lam0: np.ndarray, xi0: np.ndarray, t: float,
-                   xr: np.ndarray, method: str) -> OCPSolution:
+    def _solve_nlp(
+        self,
+        solver: Any,
+        w0: np.ndarray,
+        lam0: np.ndarray,
+        xi0: np.ndarray,
+        t: float,
+        xr: np.ndarray,
+        method: str,
+    ) -> OCPSolution:
         meta = self._meta
         t0 = time.perf_counter()
-        out, st = self._call(solver, x0=w0, p=np.r_[xi0, xr], lbg=meta["lbg"], ubg=meta["ubg"],
-                             lam_g0=lam0, lam_x0=np.zeros(self._nw))
+        out, st = self._call(
+            solver,
+            x0=w0,
+            p=np.r_[xi0, xr],
+            lbg=meta["lbg"],
+            ubg=meta["ubg"],
+            lam_g0=lam0,
+            lam_x0=np.zeros(self._nw),
+        )
         wall = time.perf_counter() - t0
         w = np.array(out["x"]).ravel()
         lam = np.array(out["lam_g"]).ravel()
@@ -470,51 +610,104 @@ class OCP:
         u = wd["Z"][3:].T
         p = self._p_rf(xi, t)
         ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(w)))
-        return OCPSolution(t=t, xi0=_ro(xi0), u=_ro(u), xi=_ro(xi), p_rf=_ro(p),
-                           J=float(out["f"]) / self.prob.sigma,
-                           status=str(st.get("return_status", "unknown")), success=ok,
-                           iterations=int(st.get("iter_count", -1)),
-                           solve_time=float(st.get("t_wall_total", wall)), method=method,
-                           margins=self._margins(u, p), warm_data=wd)
+        return OCPSolution(
+            t=t,
+            xi0=_ro(xi0),
+            u=_ro(u),
+            xi=_ro(xi),
+            p_rf=_ro(p),
+            J=float(out["f"]) / self.prob.sigma,
+            status=str(st.get("return_status", "unknown")),
+            success=ok,
+            iterations=int(st.get("iter_count", -1)),
+            solve_time=float(st.get("t_wall_total", wall)),
+            method=method,
+            margins=self._margins(u, p),
+            warm_data=wd,
+        )
 
-    def _solve_minmax(self, xi0: np.ndarray, t: float, xr: np.ndarray,
-                      warm: OCPSolution | None) -> OCPSolution:
+    def _solve_minmax(
+        self, xi0: np.ndarray, t: float, xr: np.ndarray, warm: OCPSolution | None
+    ) -> OCPSolution:
         mm = self.mm
         if warm is None:
             w0 = np.zeros(mm.n_w)
             w0[mm.idx_x.ravel()] = np.tile(xi0, mm.idx_x.size // 3)
             lam0 = np.zeros(mm.lbg.size)
-            solver, method = self._cold, ("fatrop" if self.solver == "fatrop" else "ipopt-cold")
+            solver, method = self._cold, ("fatrop" if self.solver == "fatrop" else "ipopt")
         else:
             wd = self._shift_minmax(warm, xi0)
             w0, lam0 = wd["w"], wd["lam_g"]
             solver, method = self._warm_solver, ("ipopt" if self.solver == "fast" else self.solver)
         t0 = time.perf_counter()
-        out, st = self._call(solver, x0=w0, p=np.r_[xi0, xr], lbg=mm.lbg, ubg=mm.ubg, lam_g0=lam0,
-                             lam_x0=np.zeros(mm.n_w))
+        out, st = self._call(
+            solver,
+            x0=w0,
+            p=np.r_[xi0, xr],
+            lbg=mm.lbg,
+            ubg=mm.ubg,
+            lam_g0=lam0,
+            lam_x0=np.zeros(mm.n_w),
+        )
         wall = time.perf_counter() - t0
         w = np.array(out["x"]).ravel()
         lam = np.array(out["lam_g"]).ravel()
         s0 = mm.scenarios.index(0.0) if 0.0 in mm.scenarios else 0
-        u = np.vstack([w[mm.idx_u0][None, :], w[mm.idx_u[s0].reshape(-1, 2)]]) if mm.N > 1 \
+        u = (
+            np.vstack([w[mm.idx_u0][None, :], w[mm.idx_u[s0].reshape(-1, 2)]])
+            if mm.N > 1
             else w[mm.idx_u0][None, :]
+        )
         xi = np.vstack([xi0[None, :], w[mm.idx_x[s0].reshape(-1, 3)]])
         p = self._p_rf(xi, t)
         margins = self._margins(u, p)
         ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(w)))
-        return OCPSolution(t=t, xi0=_ro(xi0), u=_ro(u), xi=_ro(xi), p_rf=_ro(p),
-                           J=float(w[mm.idx_gamma]), status=str(st.get("return_status", "unknown")),
-                           success=ok, iterations=int(st.get("iter_count", -1)),
-                           solve_time=float(st.get("t_wall_total", wall)), method=method,
-                           margins=margins, warm_data={"w": w, "lam_g": lam})
+        return OCPSolution(
+            t=t,
+            xi0=_ro(xi0),
+            u=_ro(u),
+            xi=_ro(xi),
+            p_rf=_ro(p),
+            J=float(w[mm.idx_gamma]),
+            status=str(st.get("return_status", "unknown")),
+            success=ok,
+            iterations=int(st.get("iter_count", -1)),
+            solve_time=float(st.get("t_wall_total", wall)),
+            method=method,
+            margins=margins,
+            warm_data={"w": w, "lam_g": lam},
+        )
 
     # ------------------------------------------------------------------ description
     def describe(self) -> dict[str, Any]:
         """JSON-safe description for result metadata and reports."""
-        return {"controller": self.controller, "solver": self.solver, "N": self.N,
-                "delta": self.delta, "T": self.T, "transcription": self.options.to_dict(),
-                "constants": self.constants.to_dict(), "problem": _jsonable(self.info),
-                "compiled": self.compiled, "build_time_s": self.build_time}
+        return {
+            "controller": self.controller,
+            "solver": self.solver,
+            "N": self.N,
+            "delta": self.delta,
+            "T": self.T,
+            "transcription": self.options.to_dict(),
+            "constants": self.constants.to_dict(),
+            "problem": _jsonable(self.info),
+            "compiled": self.compiled,
+            "build_time_s": self.build_time,
+        }
+
+
+def _exact_flow_np(x: np.ndarray, u: np.ndarray, h: float, rho: float) -> np.ndarray:
+    """Exact flow of (7) over ``h`` (NumPy twin of :func:`.transcription.exact_flow`)."""
+    v, w = float(u[0]), float(u[1])
+    z = 0.5 * w * h
+    S = 1.0 - z * z / 6.0 if abs(z) < 1e-4 else np.sin(z) / z
+    m = x[2] + z
+    return np.array(
+        [
+            x[0] + h * S * (v * np.cos(m) - rho * w * np.sin(m)),
+            x[1] + h * S * (v * np.sin(m) + rho * w * np.cos(m)),
+            x[2] + w * h,
+        ]
+    )
 
 
 def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
@@ -526,12 +719,24 @@ def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def build_ocp(scenario: Scenario, constants: Problem1Constants | None = None, *,
-              solver: str = "fast", controller: str = "drmpc", varrho: float | None = None,
-              eps: float | None = None, integrator: str = "exact", quadrature: str = "simpson",
-              substeps: int = 2, state_constraint: str = "grid", objective_scale: float = 100.0,
-              compile: bool = True, newton_tol: float = 1e-10, newton_max_iter: int = 10,
-              minmax_scenarios: tuple[float, ...] | None = None) -> OCP:
+def build_ocp(
+    scenario: Scenario,
+    constants: Problem1Constants | None = None,
+    *,
+    solver: str = "fast",
+    controller: str = "drmpc",
+    varrho: float | None = None,
+    eps: float | None = None,
+    integrator: str = "exact",
+    quadrature: str = "simpson",
+    substeps: int = 2,
+    state_constraint: str = "grid",
+    objective_scale: float = 100.0,
+    compile: bool = True,
+    newton_tol: float = 1e-10,
+    newton_max_iter: int = 10,
+    minmax_scenarios: tuple[float, ...] | None = None,
+) -> OCP:
     """Build the OCP of ``controller`` for ``scenario`` once; solve it many times.
 
     Parameters
@@ -564,8 +769,21 @@ def build_ocp(scenario: Scenario, constants: Problem1Constants | None = None, *,
         from ..terminal import problem1_constants
 
         constants = problem1_constants(scenario, varrho=varrho, eps=eps)
-    opts = TranscriptionOptions(integrator=integrator, quadrature=quadrature, substeps=substeps,
-                                state_constraint=state_constraint, objective_scale=objective_scale)
-    return OCP(scenario, constants, controller=controller, solver=solver, options=opts,
-               compile=compile, newton_tol=newton_tol, newton_max_iter=newton_max_iter,
-               minmax_scenarios=minmax_scenarios)
+    opts = TranscriptionOptions(
+        integrator=integrator,
+        quadrature=quadrature,
+        substeps=substeps,
+        state_constraint=state_constraint,
+        objective_scale=objective_scale,
+    )
+    return OCP(
+        scenario,
+        constants,
+        controller=controller,
+        solver=solver,
+        options=opts,
+        compile=compile,
+        newton_tol=newton_tol,
+        newton_max_iter=newton_max_iter,
+        minmax_scenarios=minmax_scenarios,
+    )

@@ -55,14 +55,27 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import OptionError, ScenarioError
-from .transcription import (INTEGRATORS, QUADRATURES, body_error, nodes_flow, quadrature_weights,
-                            reference_offset, running_cost)
+from .transcription import (
+    INTEGRATORS,
+    QUADRATURES,
+    body_error,
+    nodes_flow,
+    quadrature_weights,
+    reference_offset,
+    running_cost,
+)
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
     from ..terminal import Problem1Constants
 
-__all__ = ["STATE_CONSTRAINT_NODES", "TranscriptionOptions", "StageProblem", "problem1", "robust_problem"]
+__all__ = [
+    "STATE_CONSTRAINT_NODES",
+    "TranscriptionOptions",
+    "StageProblem",
+    "problem1",
+    "robust_problem",
+]
 
 STATE_CONSTRAINT_NODES = ("grid", "substeps")
 BIG = 1e20  # stands for an infinite bound inside the Newton solver
@@ -84,8 +97,14 @@ class TranscriptionOptions:
         if self.quadrature not in QUADRATURES:
             raise OptionError("quadrature", self.quadrature, list(QUADRATURES))
         if self.state_constraint not in STATE_CONSTRAINT_NODES:
-            raise OptionError("state_constraint", self.state_constraint, list(STATE_CONSTRAINT_NODES))
-        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 1:
+            raise OptionError(
+                "state_constraint", self.state_constraint, list(STATE_CONSTRAINT_NODES)
+            )
+        if (
+            isinstance(self.substeps, bool)
+            or not isinstance(self.substeps, int)
+            or self.substeps < 1
+        ):
             raise OptionError("substeps", self.substeps, "an integer >= 1")
         if self.quadrature == "simpson" and self.substeps % 2:
             raise OptionError("substeps", self.substeps, "an even integer for quadrature 'simpson'")
@@ -93,9 +112,13 @@ class TranscriptionOptions:
             raise OptionError("objective_scale", self.objective_scale, "a finite number > 0")
 
     def to_dict(self) -> dict[str, Any]:
-        return {"integrator": self.integrator, "quadrature": self.quadrature,
-                "substeps": self.substeps, "state_constraint": self.state_constraint,
-                "objective_scale": self.objective_scale}
+        return {
+            "integrator": self.integrator,
+            "quadrature": self.quadrature,
+            "substeps": self.substeps,
+            "state_constraint": self.state_constraint,
+            "objective_scale": self.objective_scale,
+        }
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -196,15 +219,34 @@ class StageProblem:
         ubg += list(self.ubN)
         eq += [False] * self.nhN
         idx_hN = np.arange(row, row + self.nhN)
-        nlp = {"x": ca.vertcat(*w), "p": ca.vertcat(xi0, xr), "f": self.sigma * f, "g": ca.vertcat(*g)}
-        meta = {"lbg": np.array(lbg, float), "ubg": np.array(ubg, float), "equality": eq,
-                "idx_gap": np.array(idx_gap), "idx_x0": idx_x0, "idx_h": np.array(idx_h),
-                "idx_hN": idx_hN, "gap_sign": gap_sign}
+        nlp = {
+            "x": ca.vertcat(*w),
+            "p": ca.vertcat(xi0, xr),
+            "f": self.sigma * f,
+            "g": ca.vertcat(*g),
+        }
+        meta = {
+            "lbg": np.array(lbg, float),
+            "ubg": np.array(ubg, float),
+            "equality": eq,
+            "idx_gap": np.array(idx_gap),
+            "idx_x0": idx_x0,
+            "idx_h": np.array(idx_h),
+            "idx_hN": idx_hN,
+            "gap_sign": gap_sign,
+        }
         return nlp, meta
 
 
-def _stage_functions(scenario: Scenario, opts: TranscriptionOptions, *, alpha_shift: float,
-                     input_scale: float, state_radius: float | None, terminal_radius: float) -> tuple:
+def _stage_functions(
+    scenario: Scenario,
+    opts: TranscriptionOptions,
+    *,
+    alpha_shift: float,
+    input_scale: float,
+    state_radius: float | None,
+    terminal_radius: float,
+) -> tuple:
     """Build the SX stage and terminal functions shared by Problem 1 and the robust baseline."""
     import casadi as ca
 
@@ -242,12 +284,21 @@ def _stage_functions(scenario: Scenario, opts: TranscriptionOptions, *, alpha_sh
                 pi_, _ = body_error(xs[i], refs[i])
                 rows.append(ca.sumsqr(pi_) * ((s + i * h) / (state_radius * T)) ** 2)
                 names.append(f"state(27)@substep{i}")
-    stage = ca.Function("stage", [x, u, xr, s], [xs[-1], L, ca.vertcat(*rows)],
-                        ["x", "u", "xr", "s"], ["F", "L", "h"])
+    stage = ca.Function(
+        "stage",
+        [x, u, xr, s],
+        [xs[-1], L, ca.vertcat(*rows)],
+        ["x", "u", "xr", "s"],
+        ["F", "L", "h"],
+    )
     pN, _ = body_error(x, reference_offset(xr, T, vr, wr))
-    term = ca.Function("terminal", [x, xr], [0.5 * ca.sumsqr(pN),
-                                             ca.sumsqr(pN) / terminal_radius**2],
-                       ["x", "xr"], ["L", "h"])
+    term = ca.Function(
+        "terminal",
+        [x, xr],
+        [0.5 * ca.sumsqr(pN), ca.sumsqr(pN) / terminal_radius**2],
+        ["x", "xr"],
+        ["L", "h"],
+    )
     return stage, term, tuple(names)
 
 
@@ -260,7 +311,9 @@ def _reference_symbolic(xr: Any, s: Any, vr: float, wr: float) -> Any:
     half = wr * s / 2
     S = sinc(half)
     m = xr[2] + half
-    return ca.vertcat(xr[0] + vr * s * S * ca.cos(m), xr[1] + vr * s * S * ca.sin(m), xr[2] + wr * s)
+    return ca.vertcat(
+        xr[0] + vr * s * S * ca.cos(m), xr[1] + vr * s * S * ca.sin(m), xr[2] + wr * s
+    )
 
 
 def _bounds(N: int, nh_input: int, n_state: int, c_input: float) -> tuple[np.ndarray, np.ndarray]:
@@ -269,8 +322,9 @@ def _bounds(N: int, nh_input: int, n_state: int, c_input: float) -> tuple[np.nda
     return lb, ub
 
 
-def problem1(scenario: Scenario, constants: Problem1Constants,
-             opts: TranscriptionOptions | None = None) -> StageProblem:
+def problem1(
+    scenario: Scenario, constants: Problem1Constants, opts: TranscriptionOptions | None = None
+) -> StageProblem:
     """Problem 1 (23)-(28) as a :class:`StageProblem` (see the module docstring).
 
     Raises
@@ -284,8 +338,9 @@ def problem1(scenario: Scenario, constants: Problem1Constants,
     if not (0.0 <= vrho < a):
         raise ScenarioError("varrho", vrho, f"0 <= varrho < robot.a = {a!r}", "(26)")
     if not r > 0:
-        raise ScenarioError("r", r, "> 0 (r = (a - varrho)(1 - lambda_r)/sqrt(k1^2 + k2^2))",
-                            "Problem 1")
+        raise ScenarioError(
+            "r", r, "> 0 (r = (a - varrho)(1 - lambda_r)/sqrt(k1^2 + k2^2))", "Problem 1"
+        )
     if not eps > 0:
         raise ScenarioError("eps", eps, "> 0", "(28)")
     if constants.tightening == "shift":
@@ -293,23 +348,43 @@ def problem1(scenario: Scenario, constants: Problem1Constants,
     else:
         shift, c_in = 0.0, 1.0 - vrho / a
     rho_N = min(eps, r)
-    stage, term, names = _stage_functions(scenario, opts, alpha_shift=shift, input_scale=c_in,
-                                          state_radius=r, terminal_radius=rho_N)
+    stage, term, names = _stage_functions(
+        scenario, opts, alpha_shift=shift, input_scale=c_in, state_radius=r, terminal_radius=rho_N
+    )
     N = scenario.horizon.N
     n_state = len(names) - 2
     lb, ub = _bounds(N, 2, n_state, c_in)
     return StageProblem(
-        name="problem1", N=N, delta=scenario.horizon.delta, T=scenario.horizon.T, stage=stage,
-        terminal=term, lbh=lb, ubh=ub, lbN=np.array([-np.inf]), ubN=np.array([1.0]),
-        row_names=names, terminal_row_names=("terminal(28)",), sigma=opts.objective_scale,
+        name="problem1",
+        N=N,
+        delta=scenario.horizon.delta,
+        T=scenario.horizon.T,
+        stage=stage,
+        terminal=term,
+        lbh=lb,
+        ubh=ub,
+        lbN=np.array([-np.inf]),
+        ubN=np.array([1.0]),
+        row_names=names,
+        terminal_row_names=("terminal(28)",),
+        sigma=opts.objective_scale,
         options=opts,
-        info={"input_set": f"tightened-{constants.tightening}", "input_shift": shift,
-              "input_level": c_in, "state_constraint": True, "r": r, "eps": eps,
-              "terminal_radius": rho_N, "varrho": vrho})
+        info={
+            "input_set": f"tightened-{constants.tightening}",
+            "input_shift": shift,
+            "input_level": c_in,
+            "state_constraint": True,
+            "r": r,
+            "eps": eps,
+            "terminal_radius": rho_N,
+            "varrho": vrho,
+        },
+    )
 
 
-def robust_problem(scenario: Scenario, constants: Problem1Constants,
-                   opts: TranscriptionOptions | None = None) -> StageProblem:
+def robust_problem(
+    scenario: Scenario, constants: Problem1Constants, opts: TranscriptionOptions | None = None
+) -> StageProblem:
     """Restricted-constraint robust MPC in the spirit of [34] (see the module docstring).
 
     Raises
@@ -322,16 +397,41 @@ def robust_problem(scenario: Scenario, constants: Problem1Constants,
     eta, T = scenario.disturbance.eta, scenario.horizon.T
     radius = eps - eta * T
     if not radius > 0:
-        raise ScenarioError("eps", eps, f"> eta T = {eta * T!r} so that the restricted terminal set "
-                            "||p_rf(t_k+T)|| <= eps - eta T is not empty", "robust MPC [34]")
-    stage, term, names = _stage_functions(scenario, opts, alpha_shift=0.0, input_scale=1.0,
-                                          state_radius=None, terminal_radius=radius)
+        raise ScenarioError(
+            "eps",
+            eps,
+            f"> eta T = {eta * T!r} so that the restricted terminal set "
+            "||p_rf(t_k+T)|| <= eps - eta T is not empty",
+            "robust MPC [34]",
+        )
+    stage, term, names = _stage_functions(
+        scenario, opts, alpha_shift=0.0, input_scale=1.0, state_radius=None, terminal_radius=radius
+    )
     N = scenario.horizon.N
     lb, ub = _bounds(N, 2, 0, 1.0)
     return StageProblem(
-        name="robust", N=N, delta=scenario.horizon.delta, T=T, stage=stage, terminal=term,
-        lbh=lb, ubh=ub, lbN=np.array([-np.inf]), ubN=np.array([1.0]), row_names=names,
-        terminal_row_names=("terminal(restricted)",), sigma=opts.objective_scale, options=opts,
-        info={"input_set": "U", "input_shift": 0.0, "input_level": 1.0, "state_constraint": False,
-              "eps": eps, "terminal_radius": radius, "tightening_rate": eta,
-              "reachable_error_bound": "beta(s) = eta s"})
+        name="robust",
+        N=N,
+        delta=scenario.horizon.delta,
+        T=T,
+        stage=stage,
+        terminal=term,
+        lbh=lb,
+        ubh=ub,
+        lbN=np.array([-np.inf]),
+        ubN=np.array([1.0]),
+        row_names=names,
+        terminal_row_names=("terminal(restricted)",),
+        sigma=opts.objective_scale,
+        options=opts,
+        info={
+            "input_set": "U",
+            "input_shift": 0.0,
+            "input_level": 1.0,
+            "state_constraint": False,
+            "eps": eps,
+            "terminal_radius": radius,
+            "tightening_rate": eta,
+            "reachable_error_bound": "beta(s) = eta s",
+        },
+    )

@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -55,12 +54,12 @@ class NewtonResult:
     status: str
     iterations: int
     residual: tuple[float, float, float]
-    Z: np.ndarray        # (5, N): columns (x_j, u_j)
-    XN: np.ndarray       # (3,)
-    LAM: np.ndarray      # (3, N+1): multipliers of x_0 = xi0 and of the gaps
-    MU: np.ndarray       # (nh, N)
-    MUN: np.ndarray      # (nhN,)
-    J: float             # unscaled cost at the returned point
+    Z: np.ndarray  # (5, N): columns (x_j, u_j)
+    XN: np.ndarray  # (3,)
+    LAM: np.ndarray  # (3, N+1): multipliers of x_0 = xi0 and of the gaps
+    MU: np.ndarray  # (nh, N)
+    MUN: np.ndarray  # (nhN,)
+    J: float  # unscaled cost at the returned point
     solve_time: float
 
 
@@ -80,8 +79,9 @@ class NewtonSolver:
         Newton steps before giving up.
     """
 
-    def __init__(self, prob: StageProblem, *, compile: bool = True, tol: float = 1e-10,
-                 max_iter: int = 10) -> None:
+    def __init__(
+        self, prob: StageProblem, *, compile: bool = True, tol: float = 1e-10, max_iter: int = 10
+    ) -> None:
         import casadi as ca
 
         self.prob = prob
@@ -124,11 +124,26 @@ class NewtonSolver:
         ncp = mu - ca.fmax(0, mu + h - ub) - ca.fmin(0, mu + h - lb)
         A_muz = ca.repmat(act, 1, 5) * Jh
         rhs = ca.vertcat(-crow, -gL, act * bnd_minus_h)
-        blk = ca.Function("drmpc_kkt_stage",
-                          [zp, z, lam, lamn, mu, sp, s, lb, ub, first, xi0, xr],
-                          [ca.densify(-(1 - first) * JFp), ca.densify(ca.SX.eye(3)), ca.densify(E),
-                           ca.densify(H), ca.densify(-JF.T), ca.densify(Jh.T), ca.densify(A_muz),
-                           act - 1, rhs, stat, crow, ncp, L, h])
+        blk = ca.Function(
+            "drmpc_kkt_stage",
+            [zp, z, lam, lamn, mu, sp, s, lb, ub, first, xi0, xr],
+            [
+                ca.densify(-(1 - first) * JFp),
+                ca.densify(ca.SX.eye(3)),
+                ca.densify(E),
+                ca.densify(H),
+                ca.densify(-JF.T),
+                ca.densify(Jh.T),
+                ca.densify(A_muz),
+                act - 1,
+                rhs,
+                stat,
+                crow,
+                ncp,
+                L,
+                h,
+            ],
+        )
         # ------------------------------------------------------------- terminal block
         xN = ca.SX.sym("xN", 3)
         muN = ca.SX.sym("muN", nhN)
@@ -146,10 +161,25 @@ class NewtonSolver:
         bmhN = ca.if_else(upN, ubN - hN, ca.if_else(loN, lbN - hN, ca.SX.zeros(nhN)))
         ncpN = muN - ca.fmax(0, muN + hN - ubN) - ca.fmin(0, muN + hN - lbN)
         rhsN = ca.vertcat(-crowN, -gLN, actN * bmhN)
-        tblk = ca.Function("drmpc_kkt_terminal", [zp, xN, lam, muN, sp, lbN, ubN, xr],
-                           [ca.densify(-JFp), ca.densify(ca.SX.eye(3)), ca.densify(ca.SX.eye(3)),
-                            ca.densify(HN), ca.densify(JhN.T), ca.densify(ca.repmat(actN, 1, 3) * JhN),
-                            actN - 1, rhsN, statN, crowN, ncpN, LN, hN])
+        tblk = ca.Function(
+            "drmpc_kkt_terminal",
+            [zp, xN, lam, muN, sp, lbN, ubN, xr],
+            [
+                ca.densify(-JFp),
+                ca.densify(ca.SX.eye(3)),
+                ca.densify(ca.SX.eye(3)),
+                ca.densify(HN),
+                ca.densify(JhN.T),
+                ca.densify(ca.repmat(actN, 1, 3) * JhN),
+                actN - 1,
+                rhsN,
+                statN,
+                crowN,
+                ncpN,
+                LN,
+                hN,
+            ],
+        )
         t0 = time.perf_counter()
         blk_c, how1 = compile_function(blk, enable=compile)
         tblk_c, how2 = compile_function(tblk, enable=compile)
@@ -246,28 +276,45 @@ class NewtonSolver:
         ZP = ca.horzcat(ca.MX.zeros(5, 1), Zm[:, :-1])
         mapped = blk_c.map(N, "serial")
         outs = mapped(ZP, Zm, LAMm[:, :N], LAMm[:, 1:], MUm, SP, S, LB, UB, FIRST, XI0m, XRm)
-        touts = tblk_c(Zm[:, -1], XNm, LAMm[:, N], MUNm, float(offs[-1]), ca.DM(np.clip(prob.lbN, -BIG, BIG)),
-                       ca.DM(np.clip(prob.ubN, -BIG, BIG)), XRm)
+        touts = tblk_c(
+            Zm[:, -1],
+            XNm,
+            LAMm[:, N],
+            MUNm,
+            float(offs[-1]),
+            ca.DM(np.clip(prob.lbN, -BIG, BIG)),
+            ca.DM(np.clip(prob.ubN, -BIG, BIG)),
+            XRm,
+        )
         V = ca.vertcat(*[ca.vec(o) for o in outs[:8]], *[ca.vec(o) for o in touts[:7]])
         K = ca.MX(sp_K, V[[int(i) for i in vidx]])
         rhs = ca.vertcat(ca.vec(outs[8]), touts[7])
         y = ca.solve(K, rhs, "qr")
         Y = ca.reshape(y[: N * nyj], nyj, N)
-        yN = y[N * nyj:]
+        yN = y[N * nyj :]
         ins = [Zm, XNm, LAMm, MUm, MUNm, XI0m, XRm]
         self._step = ca.Function(
-            "ssn_step", ins,
-            [Zm + Y[3:8, :], XNm + yN[3:6], ca.horzcat(Y[0:3, :], yN[0:3]), Y[8:, :], yN[6:]])
-        res = ca.vertcat(ca.fmax(ca.mmax(ca.fabs(outs[9])), ca.mmax(ca.fabs(touts[8]))),
-                         ca.fmax(ca.mmax(ca.fabs(outs[10])), ca.mmax(ca.fabs(touts[9]))),
-                         ca.fmax(ca.mmax(ca.fabs(outs[11])), ca.mmax(ca.fabs(touts[10]))))
+            "ssn_step",
+            ins,
+            [Zm + Y[3:8, :], XNm + yN[3:6], ca.horzcat(Y[0:3, :], yN[0:3]), Y[8:, :], yN[6:]],
+        )
+        res = ca.vertcat(
+            ca.fmax(ca.mmax(ca.fabs(outs[9])), ca.mmax(ca.fabs(touts[8]))),
+            ca.fmax(ca.mmax(ca.fabs(outs[10])), ca.mmax(ca.fabs(touts[9]))),
+            ca.fmax(ca.mmax(ca.fabs(outs[11])), ca.mmax(ca.fabs(touts[10]))),
+        )
         J = ca.sum2(outs[12]) + touts[11]
         self._resid = ca.Function("ssn_resid", ins, [res, J])
 
         # Low-overhead calls through CasADi's buffer interface: numpy arrays whose C
         # layout is the column-major layout of the CasADi matrices (hence transposed).
-        self._cur = [np.zeros((N, 5)), np.zeros(3), np.zeros((N + 1, 3)), np.zeros((N, nh)),
-                     np.zeros(nhN)]
+        self._cur = [
+            np.zeros((N, 5)),
+            np.zeros(3),
+            np.zeros((N + 1, 3)),
+            np.zeros((N, nh)),
+            np.zeros(nhN),
+        ]
         self._nxt = [np.zeros_like(a) for a in self._cur]
         self._par = [np.zeros(3), np.zeros(3)]
         self._res = np.zeros(3)
@@ -283,8 +330,16 @@ class NewtonSolver:
             self._sbuf.set_res(i, memoryview(a))
 
     # ------------------------------------------------------------------ solve
-    def solve(self, Z: np.ndarray, XN: np.ndarray, LAM: np.ndarray, MU: np.ndarray,
-              MUN: np.ndarray, xi0: np.ndarray, xr: np.ndarray) -> NewtonResult:
+    def solve(
+        self,
+        Z: np.ndarray,
+        XN: np.ndarray,
+        LAM: np.ndarray,
+        MU: np.ndarray,
+        MUN: np.ndarray,
+        xi0: np.ndarray,
+        xr: np.ndarray,
+    ) -> NewtonResult:
         """Run Newton from the given primal-dual guess; never raises on numerical failure.
 
         Shapes: ``Z (5, N)``, ``XN (3,)``, ``LAM (3, N+1)``, ``MU (nh, N)``, ``MUN (nhN,)``.
@@ -323,11 +378,19 @@ class NewtonSolver:
             if self._sbuf.ret() != 0:
                 status = "singular KKT matrix"
                 break
-            for c, n_ in zip(cur, nxt):
+            for c, n_ in zip(cur, nxt, strict=True):
                 c[:] = n_
             it += 1
-        return NewtonResult(converged=converged, status=status, iterations=it,
-                            residual=(float(res[0]), float(res[1]), float(res[2])),
-                            Z=cur[0].T.copy(), XN=cur[1].copy(), LAM=cur[2].T.copy(),
-                            MU=cur[3].T.copy(), MUN=cur[4].copy(), J=float(self._J[0]),
-                            solve_time=time.perf_counter() - t0)
+        return NewtonResult(
+            converged=converged,
+            status=status,
+            iterations=it,
+            residual=(float(res[0]), float(res[1]), float(res[2])),
+            Z=cur[0].T.copy(),
+            XN=cur[1].copy(),
+            LAM=cur[2].T.copy(),
+            MU=cur[3].T.copy(),
+            MUN=cur[4].copy(),
+            J=float(self._J[0]),
+            solve_time=time.perf_counter() - t0,
+        )

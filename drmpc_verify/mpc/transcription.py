@@ -75,9 +75,11 @@ def exact_flow(x: Any, u: Any, h: float, rho: float, d: Any = 0.0) -> Any:
     S = sinc(w * h / 2)
     m = x[2] + w * h / 2
     cm, sm = ca.cos(m), ca.sin(m)
-    return ca.vertcat(x[0] + h * S * ((v + d) * cm - rho * w * sm),
-                      x[1] + h * S * ((v + d) * sm + rho * w * cm),
-                      x[2] + w * h)
+    return ca.vertcat(
+        x[0] + h * S * ((v + d) * cm - rho * w * sm),
+        x[1] + h * S * ((v + d) * sm + rho * w * cm),
+        x[2] + w * h,
+    )
 
 
 def _rhs(x: Any, u: Any, rho: float, d: Any) -> Any:
@@ -96,8 +98,9 @@ def rk4_flow(x: Any, u: Any, h: float, rho: float, d: Any = 0.0) -> Any:
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def nodes_flow(x: Any, u: Any, delta: float, substeps: int, rho: float, integrator: str,
-               d: Any = 0.0) -> list[Any]:
+def nodes_flow(
+    x: Any, u: Any, delta: float, substeps: int, rho: float, integrator: str, d: Any = 0.0
+) -> list[Any]:
     """States at the ``substeps + 1`` quadrature nodes of one piece (first = ``x``)."""
     h = delta / substeps
     step = exact_flow if integrator == "exact" else rk4_flow
@@ -114,7 +117,9 @@ def reference_offset(xr: Any, s: float, vr: float, wr: float) -> Any:
     half = wr * s / 2
     S = math.sin(half) / half if half != 0.0 else 1.0
     m = xr[2] + half
-    return ca.vertcat(xr[0] + vr * s * S * ca.cos(m), xr[1] + vr * s * S * ca.sin(m), xr[2] + wr * s)
+    return ca.vertcat(
+        xr[0] + vr * s * S * ca.cos(m), xr[1] + vr * s * S * ca.sin(m), xr[2] + wr * s
+    )
 
 
 def body_error(x: Any, xr: Any) -> tuple[Any, Any]:
@@ -126,8 +131,9 @@ def body_error(x: Any, xr: Any) -> tuple[Any, Any]:
     return ca.vertcat(c * dx + s * dy, -s * dx + c * dy), xr[2] - x[2]
 
 
-def running_cost(x: Any, u: Any, xr: Any, P: tuple[float, float], Q: tuple[float, float],
-                 vr: float, rho: float) -> Any:
+def running_cost(
+    x: Any, u: Any, xr: Any, P: tuple[float, float], Q: tuple[float, float], vr: float, rho: float
+) -> Any:
     """Integrand of (10): ``||p_rf||_Q^2 + ||u_rf||_P^2`` with ``u_rf`` the input error of (8)."""
     import casadi as ca
 

@@ -11,4 +11,11 @@ from __future__ import annotations
 from .closed_loop import simulate, steps_for
 from .result import SCHEMA, SimulationResult, SimulationSummary, load_result
 
-__all__ = ["SCHEMA", "SimulationResult", "SimulationSummary", "load_result", "simulate", "steps_for"]
+__all__ = [
+    "SCHEMA",
+    "SimulationResult",
+    "SimulationSummary",
+    "load_result",
+    "simulate",
+    "steps_for",
+]

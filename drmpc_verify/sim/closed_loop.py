@@ -48,21 +48,38 @@ def steps_for(scenario: Scenario, duration: float | None) -> tuple[float, int]:
     """
     delta = scenario.horizon.delta
     dur = scenario.simulation.duration if duration is None else duration
-    if isinstance(dur, bool) or not isinstance(dur, (int, float)) or not math.isfinite(dur) \
-            or not dur > 0:
+    if (
+        isinstance(dur, bool)
+        or not isinstance(dur, (int, float))
+        or not math.isfinite(dur)
+        or not dur > 0
+    ):
         raise ScenarioError("duration", dur, "a finite number > 0 [s]", "Algorithm 1")
     n = float(dur) / delta
     K = int(round(n))
     if K < 1 or abs(n - K) > 1e-9 * max(1.0, n):
-        raise ScenarioError("duration", dur, f"an integer multiple of horizon.delta = {delta!r} "
-                            f"(duration/delta = {n!r})", "Algorithm 1")
+        raise ScenarioError(
+            "duration",
+            dur,
+            f"an integer multiple of horizon.delta = {delta!r} (duration/delta = {n!r})",
+            "Algorithm 1",
+        )
     return float(dur), K
 
 
-def simulate(scenario: Scenario, *, controller: str = "drmpc", duration: float | None = None,
-             solver: str = "fast", varrho: float | None = None, eps: float | None = None,
-             progress: Callable[[int, int], None] | None = None, signal: Signal | None = None,
-             plant_substeps: int = 20, ocp_options: dict[str, Any] | None = None) -> SimulationResult:
+def simulate(
+    scenario: Scenario,
+    *,
+    controller: str = "drmpc",
+    duration: float | None = None,
+    solver: str = "fast",
+    varrho: float | None = None,
+    eps: float | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    signal: Signal | None = None,
+    plant_substeps: int = 40,
+    ocp_options: dict[str, Any] | None = None,
+) -> SimulationResult:
     """Run the closed loop of Algorithm 1 (see the module docstring).
 
     Parameters
@@ -95,7 +112,11 @@ def simulate(scenario: Scenario, *, controller: str = "drmpc", duration: float |
         raise OptionError("controller", controller, list(CONTROLLERS))
     if solver not in SOLVERS:
         raise OptionError("solver", solver, list(SOLVERS))
-    if isinstance(plant_substeps, bool) or not isinstance(plant_substeps, int) or plant_substeps < 1:
+    if (
+        isinstance(plant_substeps, bool)
+        or not isinstance(plant_substeps, int)
+        or plant_substeps < 1
+    ):
         raise OptionError("plant_substeps", plant_substeps, "an integer >= 1")
     dur, K = steps_for(scenario, duration)
     t_wall0 = time.perf_counter()
@@ -104,7 +125,9 @@ def simulate(scenario: Scenario, *, controller: str = "drmpc", duration: float |
 
     sig = signal if signal is not None else signal_from_scenario(scenario)
     constants = problem1_constants(scenario, varrho=varrho, eps=eps)
-    ocp = build_ocp(scenario, constants, solver=solver, controller=controller, **(ocp_options or {}))
+    ocp = build_ocp(
+        scenario, constants, solver=solver, controller=controller, **(ocp_options or {})
+    )
     plant = build_plant(scenario, substeps=plant_substeps)
     build_time = time.perf_counter() - t_wall0
 
@@ -136,7 +159,7 @@ def simulate(scenario: Scenario, *, controller: str = "drmpc", duration: float |
 
     X = np.zeros(plant.n)
     X[:3] = sc.follower.pose0
-    X[3:3 + plant.nz] = plant.init_z(X[:3])
+    X[3 : 3 + plant.nz] = plant.init_z(X[:3])
     X[-1] = 0.0
     # low-overhead plant calls (CasADi buffer interface)
     pbuf, peval = plant.step.buffer()
@@ -172,8 +195,10 @@ def simulate(scenario: Scenario, *, controller: str = "drmpc", duration: float |
             plan = sol
             V[k] = sol.J
         elif plan is None:
-            termination = (f"stopped at t = {tk:g} s (step {k}): the OCP has no solution "
-                           f"({sol.status}) and there is no previous optimum for the candidate (31)")
+            termination = (
+                f"stopped at t = {tk:g} s (step {k}): the OCP has no solution "
+                f"({sol.status}) and there is no previous optimum for the candidate (31)"
+            )
             break
         else:
             plan = ocp.candidate_solution(plan, xi, tk, status=sol.status)
@@ -209,12 +234,12 @@ def simulate(scenario: Scenario, *, controller: str = "drmpc", duration: float |
     t_end = time.perf_counter()
 
     Kd = k_done
-    tt = t[:Kd + 1]
+    tt = t[: Kd + 1]
     xr = model.reference_pose(tt, pose_r0, vr, wr).reshape(-1, 3)
-    xf = xi_f[:Kd + 1]
+    xf = xi_f[: Kd + 1]
     p, th = model.tracking_error(xf, xr, "body")
     dd = np.asarray(sig.value(tt), dtype=float).reshape(-1)
-    dh = dhat[:Kd + 1]
+    dh = dhat[: Kd + 1]
     ust, uap = u_star[:Kd], u_app[:Kd]
     meta = {
         "schema": SCHEMA,
@@ -227,7 +252,9 @@ def simulate(scenario: Scenario, *, controller: str = "drmpc", duration: float |
         "ocp": ocp.describe(),
         "plant": plant.to_dict(),
         "signal": sig.to_dict() if hasattr(sig, "to_dict") else {"kind": type(sig).__name__},
-        "compensation": "(30): u = u* - [dhat_v(t_k), 0]" if controller == "drmpc" else "none: u = u*",
+        "compensation": "(30): u = u* - [dhat_v(t_k), 0]"
+        if controller == "drmpc"
+        else "none: u = u*",
         "duration": dur,
         "steps_planned": K,
         "steps_done": Kd,
@@ -235,26 +262,53 @@ def simulate(scenario: Scenario, *, controller: str = "drmpc", duration: float |
         "build_time_s": build_time,
         "loop_time_s": t_end - t_loop0,
         "wall_time_s": t_end - t_wall0,
-        "versions": {"drmpc_verify": __version__, "casadi": _casadi_version(), "numpy": np.__version__},
+        "versions": {
+            "drmpc_verify": __version__,
+            "casadi": _casadi_version(),
+            "numpy": np.__version__,
+        },
     }
     if Kd < K and not success[Kd] and not cand[Kd]:
-        meta["failed_solve"] = {"step": Kd, "t": float(t[Kd]), "status": str(status[Kd]),
-                                "iterations": int(iters[Kd]), "solve_time": float(stime[Kd])}
+        meta["failed_solve"] = {
+            "step": Kd,
+            "t": float(t[Kd]),
+            "status": str(status[Kd]),
+            "iterations": int(iters[Kd]),
+            "solve_time": float(stime[Kd]),
+        }
     from .result import _ro
 
     return SimulationResult(
-        t=_ro(tt), xi_f=_ro(xf), xi_r=_ro(xr), p_rf=_ro(p), theta_rf=_ro(th), d=_ro(dd), dhat=_ro(dh),
-        e_dv=_ro(dd - dh), u_star=_ro(ust), u_applied=_ro(uap),
+        t=_ro(tt),
+        xi_f=_ro(xf),
+        xi_r=_ro(xr),
+        p_rf=_ro(p),
+        theta_rf=_ro(th),
+        d=_ro(dd),
+        dhat=_ro(dh),
+        e_dv=_ro(dd - dh),
+        u_star=_ro(ust),
+        u_applied=_ro(uap),
         index_u_star=_ro(model.constraint_index(ust, a, rho)),
         index_applied=_ro(model.constraint_index(uap, a, rho)),
-        tightened_index_u_star=_ro(tightened_index(ust, a, rho, constants.varrho, constants.tightening)),
-        V=_ro(V[:Kd]), J_plan=_ro(J_plan[:Kd]),
-        solver_status=_ro(status[:Kd].astype(str), dtype=str), method=_ro(method[:Kd].astype(str), dtype=str),
-        solver_success=_ro(success[:Kd], dtype=bool), iterations=_ro(iters[:Kd], dtype=int),
-        solve_time=_ro(stime[:Kd]), candidate_applied=_ro(cand[:Kd], dtype=bool),
-        int_abs_e_dv=_ro(int_e[:Kd]), max_abs_e_dv=_ro(max_e[:Kd]), p_fe=_ro(p_fe[:Kd]),
-        pred_xi=_ro(pred_xi[:Kd]), pred_u=_ro(pred_u[:Kd]),
-        metadata=meta)
+        tightened_index_u_star=_ro(
+            tightened_index(ust, a, rho, constants.varrho, constants.tightening)
+        ),
+        V=_ro(V[:Kd]),
+        J_plan=_ro(J_plan[:Kd]),
+        solver_status=_ro(status[:Kd].astype(str), dtype=str),
+        method=_ro(method[:Kd].astype(str), dtype=str),
+        solver_success=_ro(success[:Kd], dtype=bool),
+        iterations=_ro(iters[:Kd], dtype=int),
+        solve_time=_ro(stime[:Kd]),
+        candidate_applied=_ro(cand[:Kd], dtype=bool),
+        int_abs_e_dv=_ro(int_e[:Kd]),
+        max_abs_e_dv=_ro(max_e[:Kd]),
+        p_fe=_ro(p_fe[:Kd]),
+        pred_xi=_ro(pred_xi[:Kd]),
+        pred_u=_ro(pred_u[:Kd]),
+        metadata=meta,
+    )
 
 
 def _casadi_version() -> str:

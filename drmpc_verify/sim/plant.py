@@ -14,12 +14,16 @@ The observer sees the applied input (Algorithm 1, step 4) and runs in every
 configuration (only ``"drmpc"`` feeds its estimate back).
 
 Integrator (stated): classical fixed-step RK4 with ``substeps`` steps per interval
-(default 20, ``h = delta/20 = 2.5 ms`` for the paper's ``delta``), one compiled
-CasADi Function per interval.  ``d_v`` enters as samples at the RK4 stage times
-``t_k + i h/2``, ``i = 0..2 substeps`` (so any Python signal can be used).  The test
-suite cross-checks it against SciPy ``solve_ivp`` (DOP853, ``rtol = 1e-10``); the
-difference is below ``1e-9``.  ``max |e_dv|`` is taken over the ``substeps + 1``
-RK4 step points of the interval.
+(default 40, ``h = delta/40 = 1.25 ms`` for the paper's ``delta``), one CasADi Function
+per interval, compiled to C (cached, :mod:`drmpc_verify.mpc.compile`; the CasADi VM if
+no compiler).  ``d_v`` enters as samples at the RK4 stage times ``t_k + i h/2``,
+``i = 0..2 substeps`` (so any Python signal can be used).  Measured against SciPy
+``solve_ivp`` (DOP853, ``rtol = 1e-13``) over one interval of the paper's fastest
+turn (``w = -3.25 rad/s``): state error ``2.4e-9`` with 20 substeps, ``1.5e-10`` with 40
+(fourth order; the error sits in the observer state ``z``, which is
+``O(L1 |p_f|)`` and cancels against ``q(xi)`` in ``dhat_v = z + q``).  The test suite
+checks ``1e-9`` against ``rtol = 1e-10``.  ``max |e_dv|`` is taken over the
+``substeps + 1`` RK4 step points of the interval.
 """
 
 from __future__ import annotations
@@ -74,7 +78,7 @@ def _rhs_np(X: np.ndarray, u: np.ndarray, d: float, design: Any, rho: float) -> 
         return np.array([*dxi, dz, abs(e)])
     L, W, C = np.asarray(design.L), np.asarray(design.W), np.asarray(design.C)
     m2 = L.size
-    z = X[3:3 + m2]
+    z = X[3 : 3 + m2]
     q = L * sig
     ell = np.outer(L, grad)
     b2 = np.array([c, s, 0.0])
@@ -91,9 +95,10 @@ class Plant:
     nz: int
     substeps: int
     delta: float
-    step: Any            # Function (X0[n], u[2], dsamp[2M+1]) -> (X1[n], maxabs_e, dhat_end)
-    dhat_fun: Any        # Function (X[n]) -> dhat_v
-    init_z: Any          # callable xi0 -> z(t0) = -q(xi0)
+    step: Any  # Function (X0[n], u[2], dsamp[2M+1]) -> (X1[n], maxabs_e, dhat_end)
+    dhat_fun: Any  # Function (X[n]) -> dhat_v
+    init_z: Any  # callable xi0 -> z(t0) = -q(xi0)
+    compiled: str = "n/a"
 
     @property
     def n(self) -> int:
@@ -104,13 +109,18 @@ class Plant:
         return t0 + np.arange(2 * self.substeps + 1) * (self.delta / (2 * self.substeps))
 
     def to_dict(self) -> dict[str, Any]:
-        return {"integrator": "RK4 (fixed step)", "substeps": self.substeps,
-                "h": self.delta / self.substeps, "observer": self.kind,
-                "disturbance_samples": "RK4 stage times t_k + i h/2"}
+        return {
+            "integrator": "RK4 (fixed step)",
+            "substeps": self.substeps,
+            "h": self.delta / self.substeps,
+            "observer": self.kind,
+            "compiled": self.compiled,
+            "disturbance_samples": "RK4 stage times t_k + i h/2",
+        }
 
 
-def build_plant(scenario: Scenario, *, substeps: int = 20) -> Plant:
-    """Build the compiled plant + observer integrator for ``scenario``."""
+def build_plant(scenario: Scenario, *, substeps: int = 40, compile: bool = True) -> Plant:
+    """Build the (compiled) plant + observer integrator for ``scenario``."""
     import casadi as ca
 
     design = design_observer(scenario.observer)
@@ -123,7 +133,6 @@ def build_plant(scenario: Scenario, *, substeps: int = 20) -> Plant:
     n = 3 + nz + 1
     X = ca.SX.sym("X", n)
     u = ca.SX.sym("u", 2)
-    d = ca.SX.sym("d")
 
     def dhat_of(Xs: Any) -> Any:
         xi = Xs[:3]
@@ -132,7 +141,7 @@ def build_plant(scenario: Scenario, *, substeps: int = 20) -> Plant:
             return Xs[3] + float(design.L1) * sig
         L = ca.DM(np.asarray(design.L))
         C = ca.DM(np.asarray(design.C)).T
-        return ca.mtimes(C, Xs[3:3 + nz] + L * sig)
+        return ca.mtimes(C, Xs[3 : 3 + nz] + L * sig)
 
     def rhs(Xs: Any, dd: Any) -> Any:
         xi = Xs[:3]
@@ -153,27 +162,41 @@ def build_plant(scenario: Scenario, *, substeps: int = 20) -> Plant:
             C = ca.DM(np.asarray(design.C)).T
             q = L * sig
             ell = ca.mtimes(L, grad)
-            z = Xs[3:3 + nz]
-            dz = ca.mtimes(W - ca.mtimes(ca.mtimes(ell, b2), C), z) + ca.mtimes(W, q) \
+            z = Xs[3 : 3 + nz]
+            dz = (
+                ca.mtimes(W - ca.mtimes(ca.mtimes(ell, b2), C), z)
+                + ca.mtimes(W, q)
                 - ca.mtimes(ell, b2 * ca.mtimes(C, q) + b1u)
+            )
         e = dd - dhat_of(Xs)
         return ca.vertcat(dxi, dz, ca.fabs(e))
 
     M = int(substeps)
     h = delta / M
-    ds = ca.SX.sym("ds", 2 * M + 1)
-    X0 = ca.SX.sym("X0", n)
-    Xc = X0
-    emax = ca.fabs(ds[0] - dhat_of(Xc))
-    for i in range(M):
-        d0, dm, d1 = ds[2 * i], ds[2 * i + 1], ds[2 * i + 2]
-        k1 = rhs(Xc, d0)
-        k2 = rhs(Xc + h / 2 * k1, dm)
-        k3 = rhs(Xc + h / 2 * k2, dm)
-        k4 = rhs(Xc + h * k3, d1)
-        Xc = Xc + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        emax = ca.fmax(emax, ca.fabs(d1 - dhat_of(Xc)))
-    step = ca.Function("plant_step", [X0, u, ds], [Xc, emax, dhat_of(Xc)])
+    # one RK4 substep as a function, folded over the substeps (compact compiled code)
+    Xs = ca.SX.sym("Xs", n)
+    d3 = ca.SX.sym("d3", 3)
+    us = ca.SX.sym("us", 2)
+    k1 = rhs(Xs, d3[0])
+    k2 = rhs(Xs + h / 2 * k1, d3[1])
+    k3 = rhs(Xs + h / 2 * k2, d3[1])
+    k4 = rhs(Xs + h * k3, d3[2])
+    Xn = Xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    sub = ca.Function("rk4_substep", [Xs, d3, u], [Xn, ca.fabs(d3[2] - dhat_of(Xn))])
+    sub = ca.Function("rk4_substep_u", [Xs, d3, us], sub(Xs, d3, us))
+    fold = sub.mapaccum("rk4_fold", M, [0], [0])
+    X0 = ca.MX.sym("X0", n)
+    um = ca.MX.sym("u", 2)
+    ds = ca.MX.sym("ds", 2 * M + 1)
+    D3 = ca.vertcat(ds[0 : 2 * M : 2].T, ds[1 : 2 * M : 2].T, ds[2 : 2 * M + 1 : 2].T)
+    Xall, eall = fold(X0, D3, um)
+    Xc = Xall[:, -1]
+    e0 = ca.fabs(ds[0] - dhat_of(X0))
+    emax = ca.fmax(e0, ca.mmax(eall))
+    step = ca.Function(f"drmpc_plant_{design.kind}_{M}", [X0, um, ds], [Xc, emax, dhat_of(Xc)])
+    from ..mpc.compile import compile_function
+
+    step, how = compile_function(step, enable=compile)
     dhat_fun = ca.Function("dhat", [X], [dhat_of(X)])
 
     def init_z(xi0: Any) -> np.ndarray:
@@ -183,5 +206,13 @@ def build_plant(scenario: Scenario, *, substeps: int = 20) -> Plant:
             return np.array([-float(design.L1) * sig])
         return -np.asarray(design.L, dtype=float) * sig
 
-    return Plant(kind=design.kind, nz=nz, substeps=M, delta=delta, step=step, dhat_fun=dhat_fun,
-                 init_z=init_z)
+    return Plant(
+        kind=design.kind,
+        nz=nz,
+        substeps=M,
+        delta=delta,
+        step=step,
+        dhat_fun=dhat_fun,
+        init_z=init_z,
+        compiled=how,
+    )

@@ -34,16 +34,22 @@ def render_png(result: SimulationResult, *, dpi: int = 110) -> bytes:
     tk = t[:K]
     fig = Figure(figsize=(10, 9), constrained_layout=True)
     axs = fig.subplots(4, 1, sharex=True)
-    title = (f"{md['scenario'].get('name', 'scenario')}: controller {md['controller']}, "
-             f"solver {md['solver']}, reading {md['reading']['tightening']}/"
-             f"{md['reading']['lambda_r']}")
+    title = (
+        f"{md['scenario'].get('name', 'scenario')}: controller {md['controller']}, "
+        f"solver {md['solver']}, reading {md['reading']['tightening']}/"
+        f"{md['reading']['lambda_r']}"
+    )
     fig.suptitle(title, fontsize=10)
     ax = axs[0]
     nrm = np.linalg.norm(result.p_rf, axis=1)
     ax.semilogy(t, np.maximum(nrm, 1e-12), label=r"$\|p_{rf}\|$")
     if K:
-        ax.semilogy(t[1:K + 1], np.maximum(np.linalg.norm(result.p_fe, axis=1), 1e-12),
-                    label=r"$\|p_{fe}\| = \|p_f - p_f^*\|$", lw=0.8)
+        ax.semilogy(
+            t[1 : K + 1],
+            np.maximum(np.linalg.norm(result.p_fe, axis=1), 1e-12),
+            label=r"$\|p_{fe}\| = \|p_f - p_f^*\|$",
+            lw=0.8,
+        )
     ax.set_ylabel("error [m]")
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
@@ -62,8 +68,14 @@ def render_png(result: SimulationResult, *, dpi: int = 110) -> bytes:
     if K:
         ax.step(tk, result.index_u_star, where="post", label=r"$|v^*|/a + |\omega^*|/b$")
         ax.step(tk, result.index_applied, where="post", label="applied", lw=0.8)
-        ax.step(tk, result.tightened_index_u_star, where="post", label="tightened index (26) of u*",
-                lw=0.8, ls="--")
+        ax.step(
+            tk,
+            result.tightened_index_u_star,
+            where="post",
+            label="tightened index (26) of u*",
+            lw=0.8,
+            ls="--",
+        )
     ax.axhline(1.0, color="k", lw=0.6)
     ax.set_ylabel("constraint index [-]")
     ax.legend(fontsize=8)

@@ -155,11 +155,34 @@ class SimulationResult:
     pred_u: np.ndarray
     metadata: dict[str, Any]
 
-    ARRAY_FIELDS = ("t", "xi_f", "xi_r", "p_rf", "theta_rf", "d", "dhat", "e_dv", "u_star",
-                    "u_applied", "index_u_star", "index_applied", "tightened_index_u_star", "V",
-                    "J_plan", "solver_status", "method", "solver_success", "iterations",
-                    "solve_time", "candidate_applied", "int_abs_e_dv", "max_abs_e_dv", "p_fe",
-                    "pred_xi", "pred_u")
+    ARRAY_FIELDS = (
+        "t",
+        "xi_f",
+        "xi_r",
+        "p_rf",
+        "theta_rf",
+        "d",
+        "dhat",
+        "e_dv",
+        "u_star",
+        "u_applied",
+        "index_u_star",
+        "index_applied",
+        "tightened_index_u_star",
+        "V",
+        "J_plan",
+        "solver_status",
+        "method",
+        "solver_success",
+        "iterations",
+        "solve_time",
+        "candidate_applied",
+        "int_abs_e_dv",
+        "max_abs_e_dv",
+        "p_fe",
+        "pred_xi",
+        "pred_u",
+    )
 
     @property
     def steps(self) -> int:
@@ -202,7 +225,7 @@ class SimulationResult:
 
     # ------------------------------------------------------------------ summary
     def summary(self, settling_time: float | None = None) -> SimulationSummary:
-        """Headline numbers; ``settling_time`` defaults to a third of the duration (20 s of 60 s)."""
+        """Headline numbers; ``settling_time`` defaults to a third of the duration (20 of 60 s)."""
         md = self.metadata
         duration = float(md["duration"])
         ts = duration / 3.0 if settling_time is None else float(settling_time)
@@ -218,7 +241,9 @@ class SimulationResult:
         failed = [int(k) for k in np.flatnonzero(~ok)]
         if "failed_solve" in md:  # the solve that stopped the run (no plan to fall back on)
             failed.append(int(md["failed_solve"]["step"]))
-        active = np.abs(np.asarray(self._own_index()) - 1.0) <= ACTIVE_TOL if K else np.zeros(0, bool)
+        active = (
+            np.abs(np.asarray(self._own_index()) - 1.0) <= ACTIVE_TOL if K else np.zeros(0, bool)
+        )
         act_idx = np.flatnonzero(active)
         if act_idx.size:
             interval = [float(tk[act_idx[0]]), float(tk[act_idx[-1]] + delta)]
@@ -233,20 +258,28 @@ class SimulationResult:
         def stats(a: np.ndarray) -> dict[str, float]:
             if a.size == 0:
                 return {"median": math.nan, "p95": math.nan, "max": math.nan}
-            return {"median": float(np.median(a)), "p95": float(np.percentile(a, 95)),
-                    "max": float(np.max(a))}
+            return {
+                "median": float(np.median(a)),
+                "p95": float(np.percentile(a, 95)),
+                "max": float(np.max(a)),
+            }
 
         def mx(a: np.ndarray) -> float:
             return float(np.max(a)) if a.size else math.nan
 
         return SimulationSummary(
-            controller=md["controller"], solver=md["solver"], duration=duration, steps=K,
-            termination=md["termination"], all_solves_succeeded=bool(K > 0 and ok.all()
-                                                                     and md["termination"] == "completed"),
-            failed_steps=failed, failed_times=[float(k * delta) for k in failed],
+            controller=md["controller"],
+            solver=md["solver"],
+            duration=duration,
+            steps=K,
+            termination=md["termination"],
+            all_solves_succeeded=bool(K > 0 and ok.all() and md["termination"] == "completed"),
+            failed_steps=failed,
+            failed_times=[float(k * delta) for k in failed],
             candidate_steps=int(np.sum(self.candidate_applied)),
             fallback_steps=int(np.sum(method == "ipopt-fallback")),
-            final_tracking_error=float(nrm[-1]), settling_time=ts,
+            final_tracking_error=float(nrm[-1]),
+            settling_time=ts,
             max_tracking_error_after_settling=mx(nrm[after]),
             max_estimation_error_after_settling=mx(np.asarray(self.max_abs_e_dv)[after_k]),
             max_applied_constraint_index=mx(np.asarray(self.index_applied)),
@@ -255,11 +288,13 @@ class SimulationResult:
             tightened_constraint_active_interval=interval,
             tightened_constraint_active_steps=int(act_idx.size),
             tightened_constraint_active_contiguous=contiguous,
-            solve_time_ms=stats(warm), first_solve_time_ms=float(st[0]) if K else math.nan,
+            solve_time_ms=stats(warm),
+            first_solve_time_ms=float(st[0]) if K else math.nan,
             iterations=stats(its[1:] if K > 1 else its),
             build_time_s=float(md.get("build_time_s", math.nan)),
             loop_time_s=float(md.get("loop_time_s", math.nan)),
-            wall_time_s=float(md.get("wall_time_s", math.nan)))
+            wall_time_s=float(md.get("wall_time_s", math.nan)),
+        )
 
     def _own_index(self) -> np.ndarray:
         """Index of the controller's own input set for ``u*``."""

@@ -1,0 +1,201 @@
+"""Benchmark of the closed loop: the paper's 60 s run (1200 solves of the 80-step Problem 1).
+
+Prints (and with ``--json FILE`` writes) these figures, measured in one process on one core
+(``OMP_NUM_THREADS=1`` etc. are pinned below, before NumPy is imported):
+
+* wall time of ``simulate(paper-dob14, solver="fast")``: total (build + loop) and loop only,
+  with an empty compile cache (compiler time included) and with a warm cache;
+* the first, cold solve at ``t0`` (IPOPT) and the warm solves (median, p95, max);
+* the same closed loop with the plain warm-started IPOPT configuration
+  (``solver="ipopt"``, see ``drmpc_verify.mpc.backends``) and the ratio of wall times;
+* accuracy: a sample of steps re-solved by IPOPT with ``tol = 1e-12`` from the same state
+  and time, cold-started; the largest difference of the first input (target ``<= 1e-6``),
+  and the largest difference of the applied inputs between the two closed loops;
+* the process CPU time next to every wall time, and the machine load (``os.getloadavg``)
+  before and after: other processes share the two cores, and wall time on a loaded machine
+  includes the time this process waits for a core.
+
+Targets (not asserted; this script reports): 60 s loop in at most 3 s, first solve under
+0.3 s, first inputs within 1e-6 of the tight IPOPT solves.
+
+Usage: ``python benchmarks/bench_simulate.py [--varrho 0.0083] [--sample 25] [--json out.json]``
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_v] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+
+def _run(sc, solver: str, varrho: float):
+    from drmpc_verify.sim import simulate
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = simulate(sc, controller="drmpc", solver=solver, varrho=varrho)
+    res.metadata["bench_cpu_s"] = time.process_time() - c0
+    return res, time.perf_counter() - t0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--preset", default="paper-dob14")
+    ap.add_argument(
+        "--varrho",
+        type=float,
+        default=0.0083,
+        help="varrho of Problem 1 (the preset leaves it free; default 0.0083)",
+    )
+    ap.add_argument("--sample", type=int, default=25, help="steps re-solved by tight IPOPT")
+    ap.add_argument("--skip-ipopt-loop", action="store_true")
+    ap.add_argument("--json", metavar="FILE")
+    args = ap.parse_args(argv)
+
+    from drmpc_verify.scenario import preset
+
+    sc = preset(args.preset)
+    if sc.observer.kind == "dob19":
+        sc = sc.with_reading(lambda_r="tightened")
+    out: dict = {"preset": args.preset, "varrho": args.varrho, "load_before": os.getloadavg()}
+
+    # 1. empty compile cache: compiler time counted
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["DRMPC_VERIFY_CACHE"] = tmp
+        res_cold, wall_cold = _run(sc, "fast", args.varrho)
+    del os.environ["DRMPC_VERIFY_CACHE"]
+    _run(sc, "fast", args.varrho)  # populate the default cache
+    # 2. warm cache
+    res, wall = _run(sc, "fast", args.varrho)
+    s = res.summary()
+    out["fast"] = {
+        "wall_s_empty_cache": wall_cold,
+        "build_s_empty_cache": res_cold.metadata["build_time_s"],
+        "wall_s": wall,
+        "cpu_s": res.metadata["bench_cpu_s"],
+        "build_s": s.build_time_s,
+        "loop_s": s.loop_time_s,
+        "steps": s.steps,
+        "first_solve_ms": s.first_solve_time_ms,
+        "warm_solve_ms": s.solve_time_ms,
+        "iterations": s.iterations,
+        "fallback_steps": s.fallback_steps,
+        "all_solves_succeeded": s.all_solves_succeeded,
+        "methods": {m: int(np.sum(res.method == m)) for m in sorted(set(res.method.tolist()))},
+        "compiled": res.metadata["ocp"]["compiled"],
+    }
+
+    # 3. plain warm-started IPOPT, same closed loop
+    if not args.skip_ipopt_loop:
+        res_ip, wall_ip = _run(sc, "ipopt", args.varrho)
+        si = res_ip.summary()
+        out["ipopt"] = {
+            "wall_s": wall_ip,
+            "cpu_s": res_ip.metadata["bench_cpu_s"],
+            "loop_s": si.loop_time_s,
+            "build_s": si.build_time_s,
+            "warm_solve_ms": si.solve_time_ms,
+            "iterations": si.iterations,
+            "all_solves_succeeded": si.all_solves_succeeded,
+        }
+        out["ratio_wall_ipopt_over_fast"] = wall_ip / wall
+        out["ratio_loop_ipopt_over_fast"] = si.loop_time_s / s.loop_time_s
+        out["ratio_cpu_ipopt_over_fast"] = out["ipopt"]["cpu_s"] / out["fast"]["cpu_s"]
+        out["max_abs_diff_applied_input_fast_vs_ipopt"] = float(
+            np.max(np.abs(res.u_applied - res_ip.u_applied))
+        )
+
+    # 4. accuracy against tight IPOPT from the same state
+    from drmpc_verify.mpc import build_ocp
+    from drmpc_verify.mpc.backends import make_ipopt
+    from drmpc_verify.terminal import problem1_constants
+
+    ocp = build_ocp(sc, problem1_constants(sc, varrho=args.varrho), solver="ipopt")
+    nlp, meta = ocp.prob.nlp()
+    tight = make_ipopt(nlp, "tight")
+    K = res.steps
+    ks = np.unique(
+        np.r_[
+            np.linspace(0, K - 1, args.sample).round().astype(int),
+            np.flatnonzero(np.abs(res.tightened_index_u_star - 1) <= 1e-6)[:5],
+        ]
+    )
+    diffs = []
+    for k in ks:
+        xi = np.array(res.xi_f[k])
+        xr = ocp.reference(res.t[k])
+        w0 = np.zeros(5 * ocp.N + 3)
+        for j in range(ocp.N + 1):
+            w0[5 * j : 5 * j + 3] = xi
+        o = tight(x0=w0, p=np.r_[xi, xr], lbg=meta["lbg"], ubg=meta["ubg"])
+        st = tight.stats()
+        u_ref = np.array(o["x"]).ravel()[3:5]
+        diffs.append(
+            {
+                "k": int(k),
+                "t": float(res.t[k]),
+                "status": st["return_status"],
+                "max_abs_diff_u0": float(np.max(np.abs(u_ref - res.u_star[k]))),
+            }
+        )
+    out["accuracy"] = {
+        "n_steps": len(diffs),
+        "max_abs_diff_u0": max(d["max_abs_diff_u0"] for d in diffs),
+        "all_tight_solves_succeeded": all(d["status"] == "Solve_Succeeded" for d in diffs),
+        "steps": diffs,
+    }
+    out["summary_fast"] = s.to_dict()
+    out["load_after"] = os.getloadavg()
+
+    f = out["fast"]
+    print(f"paper closed loop, {args.preset}, {f['steps']} steps, varrho = {args.varrho}")
+    print(
+        f"  fast:  wall {f['wall_s']:.3f} s (build {f['build_s']:.3f} s, loop {f['loop_s']:.3f} s,"
+        f" CPU {f['cpu_s']:.3f} s)"
+        f"; with an empty compile cache {f['wall_s_empty_cache']:.3f} s"
+        f" (build {f['build_s_empty_cache']:.3f} s)   [target <= 3 s]"
+    )
+    print(
+        f"         first (cold) solve {f['first_solve_ms']:.1f} ms  [target < 300 ms]; "
+        f"warm solves "
+        f"median {f['warm_solve_ms']['median']:.3f} / p95 {f['warm_solve_ms']['p95']:.3f} / "
+        f"max {f['warm_solve_ms']['max']:.3f} ms; methods {f['methods']}"
+    )
+    if "ipopt" in out:
+        i = out["ipopt"]
+        print(
+            f"  ipopt: wall {i['wall_s']:.3f} s (loop {i['loop_s']:.3f} s, "
+            f"CPU {i['cpu_s']:.3f} s); "
+            f"warm solves median {i['warm_solve_ms']['median']:.3f} ms; ratio ipopt/fast: wall "
+            f"{out['ratio_wall_ipopt_over_fast']:.2f}x, "
+            f"loop {out['ratio_loop_ipopt_over_fast']:.2f}x"
+            f", CPU {out['ratio_cpu_ipopt_over_fast']:.2f}x"
+        )
+        print(
+            f"  max |u_applied(fast) - u_applied(ipopt)| = "
+            f"{out['max_abs_diff_applied_input_fast_vs_ipopt']:.2e}"
+        )
+    a = out["accuracy"]
+    print(
+        f"  accuracy: {a['n_steps']} steps re-solved by IPOPT tol 1e-12 (cold start): "
+        f"max |u0 - u0_ref| = {a['max_abs_diff_u0']:.2e}   [target <= 1e-6]; all tight solves "
+        f"succeeded: {a['all_tight_solves_succeeded']}"
+    )
+    print(f"  load average before {out['load_before']}, after {out['load_after']} (2 cores)")
+    if args.json:
+        from drmpc_verify.io import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps(out, indent=1, default=float) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
