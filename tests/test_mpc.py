@@ -301,3 +301,27 @@ def test_other_solvers_reach_the_same_warm_solution(ocp_fast, solver):
     # fatrop runs at tol 1e-6 (it stalls short of 1e-8 here, see mpc.backends): looser agreement
     tol = 2e-3 if solver == "fatrop" else ATOL_U
     np.testing.assert_allclose(s1.u0, ref1.u0, rtol=0, atol=tol)
+
+
+@pytest.mark.parametrize(
+    "opts",
+    [
+        {"state_constraint": "substeps"},
+        {"integrator": "rk4", "substeps": 4},
+        {"quadrature": "trapezoid", "substeps": 3},
+        {"compile": False},
+    ],
+)
+def test_transcription_options_solve_cold_and_warm(opts, ocp_fast):
+    ocp = build_ocp(SC, C14, **opts)
+    x0 = np.array(SC.follower.pose0)
+    s0 = ocp.solve(x0, 0.0)
+    s1 = ocp.solve(np.array(s0.xi[1]), 0.05, warm=s0)
+    assert s0.success and s1.success and s1.method == "newton"
+    J, m = ocp.evaluate(np.array(s0.xi[1]), 0.05, s1.u)
+    assert J == pytest.approx(s1.J, rel=RTOL_J)
+    if opts.get("state_constraint") == "substeps":
+        assert ocp.prob.nh == 2 + ocp.prob.options.substeps  # grid row + substep rows
+    # the default transcription gives (almost) the same first input: discretisations agree
+    ref = ocp_fast.solve(x0, 0.0)
+    np.testing.assert_allclose(s0.u0, ref.u0, rtol=0, atol=5e-3)

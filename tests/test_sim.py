@@ -357,3 +357,21 @@ def test_cli_json_summary_and_files(tmp_path, capsys):
     assert set(s["solve_time_ms"]) == {"median", "p95", "max"}
     assert load_result(out).steps == 10
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_p_fe_is_bounded_by_the_residual_disturbance_of_the_held_compensation(run14, run19):
+    """Under the same w, the heading of plant and prediction agree, so
+    ||p_f - p~*_f||(t_{k+1}) <= int |d_v(tau) - dhat_v(t_k)| dtau exactly (30 held over the step).
+    With DOB (19) e_dv -> 0 but d_v keeps moving inside each step: p_fe does not vanish and
+    exceeds the bound e^{a delta} int |e_dv| of (34), which treats the compensation as continuous.
+    """
+    for r in (run14, run19):
+        pfe = np.linalg.norm(r.p_fe, axis=1)
+        assert np.all(pfe <= r.int_abs_residual_dv + ATOL_PLANT)
+    K = run19.steps
+    late = run19.t[:K] >= 8.0
+    a, delta = SC19.robot.a, SC19.horizon.delta
+    bound34 = math.exp(a * delta) * run19.int_abs_e_dv[late]
+    pfe19 = np.linalg.norm(run19.p_fe[late], axis=1)
+    assert np.median(pfe19 / run19.int_abs_residual_dv[late]) == pytest.approx(1.0, rel=1e-3)
+    assert np.median(pfe19) > 100 * np.median(bound34)

@@ -152,6 +152,7 @@ def simulate(
     stime = np.zeros(K)
     cand = np.zeros(K, dtype=bool)
     int_e = np.full(K, np.nan)
+    int_res = np.full(K, np.nan)
     max_e = np.full(K, np.nan)
     p_fe = np.full((K, 2), np.nan)
     pred_xi = np.full((K, N + 1, 3), np.nan)
@@ -176,6 +177,12 @@ def simulate(
     pbuf.set_res(1, memoryview(emax_out))
     pbuf.set_res(2, memoryview(dhat_out))
 
+    # composite Simpson weights on the 2M+1 RK4 stage times (spacing h/2)
+    hh = delta / (2 * plant.substeps)
+    simpson_w = np.full(2 * plant.substeps + 1, 2.0)
+    simpson_w[1::2] = 4.0
+    simpson_w[0] = simpson_w[-1] = 1.0
+    simpson_w *= hh / 3.0
     xi_f[0] = X[:3]
     dhat[0] = float(plant.dhat_fun(X))
     plan = None
@@ -224,6 +231,9 @@ def simulate(
             break
         X = Xout.copy()
         int_e[k] = X[-1]
+        # what the held compensation leaves in (3): d_v(tau) - comp, comp = dhat_v(t_k) or 0
+        comp = dhat[k] if controller == "drmpc" else 0.0
+        int_res[k] = float(simpson_w @ np.abs(din - comp))
         max_e[k] = emax_out[0]
         xi_f[k + 1] = X[:3]
         dhat[k + 1] = dhat_out[0]
@@ -303,6 +313,7 @@ def simulate(
         solve_time=_ro(stime[:Kd]),
         candidate_applied=_ro(cand[:Kd], dtype=bool),
         int_abs_e_dv=_ro(int_e[:Kd]),
+        int_abs_residual_dv=_ro(int_res[:Kd]),
         max_abs_e_dv=_ro(max_e[:Kd]),
         p_fe=_ro(p_fe[:Kd]),
         pred_xi=_ro(pred_xi[:Kd]),

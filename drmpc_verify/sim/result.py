@@ -37,6 +37,10 @@ iterations                (K,)            solver iterations
 solve_time                (K,)            solver wall time [s]
 candidate_applied         (K,) bool       the solve failed and the candidate (31) was applied
 int_abs_e_dv              (K,)            ``int_{t_k}^{t_{k+1}} |e_dv| dtau``
+int_abs_residual_dv       (K,)            ``int_{t_k}^{t_{k+1}} |d_v(tau) - c_k| dtau`` with
+                                          ``c_k = dhat_v(t_k)`` for drmpc (the held
+                                          compensation (30)), else 0: the disturbance left
+                                          in (3) (Simpson on the RK4 stage times)
 max_abs_e_dv              (K,)            ``max |e_dv|`` over the interval's integrator points
 p_fe                      (K, 2)          ``p_f(t_{k+1}) - p~*_f(t_{k+1}|t_k)``
 pred_xi                   (K, N+1, 3)     whole predicted nominal trajectory of each plan
@@ -149,6 +153,7 @@ class SimulationResult:
     solve_time: np.ndarray
     candidate_applied: np.ndarray
     int_abs_e_dv: np.ndarray
+    int_abs_residual_dv: np.ndarray
     max_abs_e_dv: np.ndarray
     p_fe: np.ndarray
     pred_xi: np.ndarray
@@ -178,6 +183,7 @@ class SimulationResult:
         "solve_time",
         "candidate_applied",
         "int_abs_e_dv",
+        "int_abs_residual_dv",
         "max_abs_e_dv",
         "p_fe",
         "pred_xi",
