@@ -141,6 +141,14 @@ def main(argv: list[str] | None = None) -> int:
           f"last task to results written {t0 + t_par - last:.2f} s; "
           f"records equal to the serial ones (timing excluded): {same}")
 
+    if not same:
+        for a, b in zip(serial, recs, strict=True):
+            ca, cb = comparable(a), comparable(b)
+            if ca != cb:
+                keys = [k for k in ca if ca[k] != cb.get(k)]
+                sub = [f"{k}.{j}" for k in keys if isinstance(ca[k], dict)
+                       for j in ca[k] if ca[k][j] != (cb.get(k) or {}).get(j)]
+                print(f"  differs: task {a['task_id']}: {sub or keys}")
     print(f"  load average after the parallel run: {_load()}")
 
     # the engine alone: marginal wall time per no-op task

@@ -137,7 +137,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import OptionError, ScenarioError
+from .errors import DrmpcError, OptionError, ScenarioError
 from .scenario import LAMBDA_R_READINGS, TIGHTENINGS, Scenario, load_scenario, preset, preset_names
 
 __all__ = [
@@ -1665,6 +1665,9 @@ def closed_loop_task(task: TaskInput) -> dict[str, Any]:
                        solver=task.solver or "fast", **sim_kw)
     t1 = time.perf_counter()
     summary = res.summary(settling_time=o.get("settling_time")).to_dict()
+    if res.steps == 0:  # e.g. Problem 1 infeasible at t0 (outside Theorem 1's hypothesis)
+        raise DrmpcError(f"the run stopped before its first step, so no monitor can be "
+                         f"evaluated: {summary['termination']}")
     c = res.metadata["constants"]
     summary.update({"varrho": c["varrho"], "eps": c["eps"], "r": c["r"]})
     report = monitor(res, scenario=task.scenario, **dict(o.get("monitor", {})))

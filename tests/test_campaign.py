@@ -245,6 +245,27 @@ def test_failing_and_crashing_tasks_do_not_stop_the_campaign(tmp_path):
             load_scenario(tmp_path / "out" / "errors" / f"{r['task_id']}.toml")
 
 
+def test_dask_default_cluster_records_failures_and_equals_inline(tmp_path):
+    f = _stand_in_campaign(tmp_path, options=(
+        'fail_when = { controller = "nominal", "disturbance.frequency_scale" = 1.25 }'))
+    a = run_campaign(load_campaign_file(f), tmp_path / "dask", executor="dask", workers=2,
+                     progress=False)
+    b = run_campaign(load_campaign_file(f), tmp_path / "inline", executor="inline",
+                     progress=False)
+    assert a.ran == b.ran == 8 and a.failed == b.failed == 2
+    assert [comparable(r) for r in a.results.records] == [
+        comparable(r) for r in b.results.records]
+    assert {r["timing"]["omp_num_threads"] for r in a.results.records} == {"1"}
+
+
+def test_dry_run_lists_the_tasks_and_writes_nothing(tmp_path, capsys):
+    f = _stand_in_campaign(tmp_path)
+    assert main(["campaign", str(f), "-o", str(tmp_path / "out"), "--dry-run"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert [ln.split()[0] for ln in lines] == [t.task_id for t in load_campaign_file(f).tasks()]
+    assert not (tmp_path / "out").exists()
+
+
 def _records(d: Path) -> dict[str, dict]:
     return {r["task_id"]: comparable(r) for r in load_campaign(d).records}
 
