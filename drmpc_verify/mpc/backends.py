@@ -68,13 +68,18 @@ _COMMON = {"expand": True, "print_time": False, "record_time": True}
 
 
 def make_ipopt(
-    nlp: dict[str, Any], kind: str, *, tol: float | None = None, name: str = "ipopt"
+    nlp: dict[str, Any],
+    kind: str,
+    *,
+    tol: float | None = None,
+    exact_bounds: bool | None = None,
+    name: str = "ipopt",
 ) -> Any:
     import casadi as ca
 
     opts: dict[str, Any] = dict(_COMMON)
     opts.update({"ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": 1000})
-    if kind != "warm":
+    if exact_bounds if exact_bounds is not None else kind != "warm":
         # IPOPT must not relax the constraint bounds (by default it relaxes them by 1e-8,
         # which shows as margins of -1e-8 on active rows of (26))
         opts["ipopt.bound_relax_factor"] = 0.0

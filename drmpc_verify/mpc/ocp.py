@@ -264,9 +264,10 @@ class OCP:
         if self.solver == "fatrop":
             self._cold = make_fatrop(mm.nlp, [], structured=False, name="fatrop_mm")
         else:
-            # one IPOPT instance (the warm configuration) for cold and warm solves: a second
-            # instance costs ~2 s to build and the warm configuration converges from cold too
-            self._cold = make_ipopt(mm.nlp, "warm", name="ipopt_mm")
+            # one IPOPT instance (the warm configuration, no bound relaxation) for cold and
+            # warm solves: a second instance costs ~2 s to build and this one converges
+            # from cold too
+            self._cold = make_ipopt(mm.nlp, "warm", exact_bounds=True, name="ipopt_mm")
         self._warm_solver = self._cold
 
     # ------------------------------------------------------------------ helpers
