@@ -375,3 +375,26 @@ def test_p_fe_is_bounded_by_the_residual_disturbance_of_the_held_compensation(ru
     pfe19 = np.linalg.norm(run19.p_fe[late], axis=1)
     assert np.median(pfe19 / run19.int_abs_residual_dv[late]) == pytest.approx(1.0, rel=1e-3)
     assert np.median(pfe19) > 100 * np.median(bound34)
+
+
+def test_plant_without_disturbance_follows_the_ocp_prediction():
+    """Model consistency: the true plant (3) with d_v = 0 under the optimal input sequence
+    reproduces the OCP's predicted nominal trajectory (25) (RK4 vs the exact flow)."""
+    from drmpc_verify.mpc import build_ocp
+    from drmpc_verify.terminal import problem1_constants
+
+    ocp = build_ocp(SC14, problem1_constants(SC14, varrho=VARRHO14))
+    x0 = np.array(SC14.follower.pose0)
+    sol = ocp.solve(x0, 0.0)
+    assert sol.success
+    plant = build_plant(SC14)
+    X = np.zeros(plant.n)
+    X[:3] = x0
+    zero = np.zeros(2 * plant.substeps + 1)
+    traj = [x0]
+    for j in range(ocp.N):
+        X, _, _ = plant.step(X, sol.u[j], zero)
+        X = np.array(X).ravel()
+        X[-1] = 0.0
+        traj.append(X[:3].copy())
+    np.testing.assert_allclose(np.array(traj), sol.xi, rtol=0, atol=ATOL_PLANT)

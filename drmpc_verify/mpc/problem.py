@@ -243,7 +243,6 @@ def _stage_functions(
     opts: TranscriptionOptions,
     *,
     alpha_shift: float,
-    input_scale: float,
     state_radius: float | None,
     terminal_radius: float,
 ) -> tuple:
@@ -349,7 +348,7 @@ def problem1(
         shift, c_in = 0.0, 1.0 - vrho / a
     rho_N = min(eps, r)
     stage, term, names = _stage_functions(
-        scenario, opts, alpha_shift=shift, input_scale=c_in, state_radius=r, terminal_radius=rho_N
+        scenario, opts, alpha_shift=shift, state_radius=r, terminal_radius=rho_N
     )
     N = scenario.horizon.N
     n_state = len(names) - 2
@@ -405,7 +404,7 @@ def robust_problem(
             "robust MPC [34]",
         )
     stage, term, names = _stage_functions(
-        scenario, opts, alpha_shift=0.0, input_scale=1.0, state_radius=None, terminal_radius=radius
+        scenario, opts, alpha_shift=0.0, state_radius=None, terminal_radius=radius
     )
     N = scenario.horizon.N
     lb, ub = _bounds(N, 2, 0, 1.0)
