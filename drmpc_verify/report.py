@@ -689,8 +689,8 @@ def cached_simulate(scenario: Scenario, cache_dir: str | Path | None = None, **k
 def minmax_duration(duration: float, quick: bool) -> float:
     """Simulated seconds of the min-max baseline: it solves a min over inputs of a max over
     disturbance realisations at every step (about ten times slower than Problem 1), so the
-    reports run it over at most 5 s (quick) or 20 s (full)."""
-    return min(float(duration), 5.0 if quick else 20.0)
+    reports run it over at most 2.5 s (quick) or 20 s (full)."""
+    return min(float(duration), 2.5 if quick else 20.0)
 
 
 #: The interval over which Sec. VI says the tightened constraint (26) is active (Figs. 4, 7).

@@ -56,6 +56,7 @@ from drmpc_verify.observer import design_observer
 from drmpc_verify.report import (
     cached_simulate,
     emit_summary,
+    fmt,
     layer_status,
     md,
     md_table,
@@ -588,10 +589,11 @@ if HAVE_MON:
                   "; ".join(ev) or "not evaluated on these runs", "not checkable")
             continue
         v, rd_ = combine(per)
+        qnote = (f"; q reading {first.settings.get('q_reading', 'sqrt')} (q² = max Q)"
+                 if mname.startswith("value.") else "")
         claim(S, f"{tr0.statement} [`{mname}`, {tr0.kind}]", tr0.reference,
               "; ".join(ev) + (f". {tr0.note}" if tr0.note else "")
-              + f" (online monitor, q² = max Q, {first.settings.get('q_reading', 'sqrt')} reading)",
-              v, rd_)
+              + f" (online monitor on the runs of the presets{qnote})", v, rd_)
 else:
     for text, where in (("(34): ‖ξ_f(t_{k+1}) − ξ̃*(t_{k+1}|t_k)‖ ≤ e^{aδ} ∫ ‖e_dv‖ along the "
                          "closed loop", "(34)"),
@@ -599,6 +601,32 @@ else:
                         ("(49): the decrease bound of V along the closed loop", "(43)-(49)")):
         claim(S, text, where, f"the monitors layer ({'; '.join(MISSING_MON)}) is not in this "
                               "build of the toolkit", "not checkable")
+
+# Counterexamples stored by the falsifier (tests/counterexamples): searched over designs the
+# certificate certifies, so a failure there refutes the paper's claim itself, not only the
+# paper's design.  Replayed and plotted in the properties report.
+import json as _json
+
+from drmpc_verify.report import default_notebooks_dir
+
+CX_DIR = default_notebooks_dir().parent / "tests" / "counterexamples"
+if HAVE_MON and CX_DIR.is_dir():
+    from drmpc_verify.falsify import CLAIMS as FCLAIMS
+    from drmpc_verify.scenario import load_scenario
+
+    for rp in sorted(CX_DIR.glob("*.json")):
+        rep = _json.loads(rp.read_text(encoding="utf-8"))
+        fc = FCLAIMS.get(rep.get("property", ""))
+        if fc is None or fc.kind not in ("theorem", "proof", "claim") or not rep.get("found"):
+            continue
+        toml = rp.with_name(rep.get("scenario_file", rp.stem + ".toml"))
+        cv = certify(load_scenario(toml)).verdict if toml.exists() else "missing scenario file"
+        claim(S, f"{fc.statement} [falsifier: `{fc.name}`]", fc.reference,
+              f"stored counterexample `{toml.name}`: monitor {rep.get('monitor')} fails first at "
+              f"t = {fmt(rep.get('first_failure_time'))} s with margin {fmt(rep.get('margin'))} "
+              f"(found after {rep.get('examples_tried')} examples, seed {rep.get('seed')}); the "
+              f"counterexample design's certificate verdict: {cv}",
+              "refuted")
 
 # %% [markdown]
 # ## E. Qualitative statements of Sec. VI

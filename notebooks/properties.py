@@ -32,6 +32,7 @@ COUNTEREXAMPLES_DIR = None  # default: tests/counterexamples of the source tree
 
 # %% tags=["remove-input"]
 import json
+import math
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -77,6 +78,62 @@ if LAYER_OK:
     display(md(f"{len(CLAIMS)} claims ({n_paper} from the paper, the others stronger beliefs "
                "or analytic properties):\n\n"
                + md_table(["claim", "kind", "reference", "statement", "monitors"], rows)))
+
+# %% [markdown]
+# ## The claims on the report's scenarios
+#
+# Every claim evaluated on each scenario of this report as it is (the falsifier's searches
+# start from certified designs; the paper's own design is *not* certified, see the
+# certificate report, so a failure here refutes the claim for that design, not the
+# theorem).  Normalized margin below zero: the claim fails on that scenario.  Quick mode
+# shortens every run to at most 1 s.
+
+# %% tags=["remove-input"]
+EVAL = []
+if LAYER_OK:
+    from drmpc_verify.falsify import evaluate_claim
+
+    cap = 1.0 if QUICK else math.inf
+    for name, sc in SCENARIOS.items():
+        for c in CLAIMS.values():
+            if sc.observer.kind not in c.observers or (
+                    c.disturbance_models and sc.disturbance.model not in c.disturbance_models):
+                continue
+            dur = min(c.duration, cap)
+            out = evaluate_claim(c.name, sc.replace({"simulation.duration": dur}))
+            EVAL.append({"scenario": name, "claim": c.name, "kind": c.kind, "duration": dur,
+                         "margin": out.margin, "normalized": out.normalized,
+                         "failed": out.failed, "monitor": out.monitor,
+                         "first_failure_time": out.first_failure_time})
+    if EVAL:
+        names = list(dict.fromkeys(e["claim"] for e in EVAL))
+        scen = list(dict.fromkeys(e["scenario"] for e in EVAL))
+        fig, ax = plt.subplots(figsize=(10, 0.9 + 0.32 * len(names)))
+        hgt = 0.8 / len(scen)
+        for k, sn in enumerate(scen):
+            ys, xs, cs = [], [], []
+            for i, cn in enumerate(names):
+                e = next((x for x in EVAL if x["claim"] == cn and x["scenario"] == sn), None)
+                if e is None or not math.isfinite(e["normalized"]):
+                    continue
+                ys.append(i + (k - (len(scen) - 1) / 2) * hgt)
+                xs.append(float(np.clip(e["normalized"], -1.0, 1.0)))
+                cs.append("#c0392b" if e["failed"] else f"C{k}")
+            ax.barh(ys, xs, height=hgt, color=cs, label=sn)
+        ax.axvline(0, color="k", lw=0.8)
+        ax.set_yticks(range(len(names)))
+        ax.set_yticklabels(names, fontsize=8)
+        ax.invert_yaxis()
+        ax.set_xlabel("normalized margin of the claim (-), clipped to [-1, 1]; red: fails")
+        ax.set_title("Each claim on each scenario of the report")
+        ax.legend(loc="lower right")
+        fig.tight_layout()
+        plt.show()
+        rows = [[f"`{e['scenario']}`", f"`{e['claim']}`", e["kind"], fmt(e["duration"]),
+                 fmt(e["margin"]), "❌ fails" if e["failed"] else "✅ holds",
+                 e["monitor"] or "—", fmt(e["first_failure_time"])] for e in EVAL]
+        display(md(md_table(["scenario", "claim", "kind", "run (s)", "margin", "on this scenario",
+                             "deciding monitor", "first failure t (s)"], rows)))
 
 # %% [markdown]
 # ## Stored counterexamples, replayed
@@ -165,6 +222,10 @@ if LAYER_OK:
     still = sum(1 for r in REPLAYS if r.get("still_fails"))
     paper = sorted({r["property"] for r in REPLAYS if r.get("still_fails")
                     and r.get("kind") in ("theorem", "proof", "claim")})
+    fails = sorted({f"{e['claim']} ({e['scenario']})" for e in EVAL if e["failed"]})
     emit_summary(f"{n} stored counterexample(s), {still} still refute on replay"
-                 + (f"; paper claims refuted: {', '.join(paper)}" if paper else ""),
-                 counterexamples=n, still_failing=still, paper_claims_refuted=paper)
+                 + (f"; paper claims refuted: {', '.join(paper)}" if paper else "")
+                 + f"; on the report's scenarios {len(fails)} of {len(EVAL)} claim evaluations "
+                   "fail",
+                 counterexamples=n, still_failing=still, paper_claims_refuted=paper,
+                 scenario_failures=fails)

@@ -23,12 +23,15 @@ SECTIONS = {
     "audit": ["Audit of the paper", "A. Printed numbers", "B. The design of Sec. VI",
               "C. Internal consistency", "D. Remark 2", "E. Qualitative statements",
               "The ledger"],
-    "reproduction": ["Reproduction of Sec. VI"],
-    "design": ["Design trade-offs"],
-    "properties": ["Properties"],
+    "reproduction": ["Reproduction of Sec. VI", "Figs. 3 and 6", "Figs. 4 and 7",
+                     "Figs. 5 and 8", "Figs. 9 and 10"],
+    "design": ["Design trade-offs", "Transient peak against observer speed",
+               "The admissible disturbance bound", "Proposed designs next to the paper"],
+    "properties": ["Properties and counterexamples", "The claims",
+                   "Stored counterexamples, replayed"],
 }
 #: Reports that must embed at least this many figures when their layer exists.
-MIN_FIGURES = {"certificate": 3, "audit": 2}
+MIN_FIGURES = {"certificate": 3, "audit": 2, "reproduction": 6, "design": 3, "properties": 1}
 #: The whole quick build must fit in this budget (seconds) on the 2-core reference machine.
 QUICK_BUDGET = 120.0
 
@@ -220,3 +223,56 @@ def test_default_notebooks_are_percent_scripts():
         assert p.exists(), f"notebooks/{name}.py is missing"
         text = p.read_text(encoding="utf-8")
         assert "# %%" in text and 'tags=["parameters"]' in text
+
+
+# --------------------------------------------------------------------------- notebook helpers
+def test_md_escape_keeps_code_and_breaks():
+    from drmpc_verify.report import md_escape, md_table
+
+    assert md_escape("p_rf(t_{k+1}) |x|") == "p\\_rf(t\\_{k+1}) \\|x\\|"
+    assert md_escape("`a_b` and *c*") == "`a_b` and \\*c\\*"
+    t = md_table(["a", "b"], [["x_1<br>y", 0.000123456]])
+    assert "x\\_1<br>y" in t and "1.235e-04" in t
+
+
+def test_layer_status_needs_an_importable_module_with_the_api(tmp_path):
+    from drmpc_verify.report import layer_status
+
+    assert layer_status("drmpc_verify.certificate:certify") == (True, [])
+    ok, missing = layer_status("drmpc_verify.certificate:no_such_function",
+                               "drmpc_verify.no_such_layer")
+    assert not ok and len(missing) == 2
+    assert "no attribute no_such_function" in missing[0]
+    assert "ModuleNotFoundError" in missing[1]
+
+
+@pytest.mark.slow
+def test_sec6_observations_recompute_from_the_arrays():
+    """The Sec. VI comparison numbers against an independent recomputation on a real run."""
+    import numpy as np
+
+    from drmpc_verify.report import PAPER_ACTIVE_INTERVAL, sec6_claims, sec6_observations
+    from drmpc_verify.scenario import preset
+    from drmpc_verify.sim import simulate
+
+    sc = preset("paper-dob14")
+    r = simulate(sc, duration=2.0)
+    o = sec6_observations(r, sc)
+    K, delta = r.steps, r.delta
+    tk = r.t[:K]
+    active = np.flatnonzero(np.abs(np.asarray(r.tightened_index_u_star) - 1.0) <= 1e-6)
+    if active.size:
+        lo, hi = tk[active[0]], tk[active[-1]] + delta
+        assert o["active_interval"] == pytest.approx([lo, hi], abs=1e-12)
+        assert o["interval_error"] == pytest.approx(
+            max(abs(lo - PAPER_ACTIVE_INTERVAL[0]), abs(hi - PAPER_ACTIVE_INTERVAL[1])), abs=1e-12)
+        inside = (tk >= lo - 1e-12) & (tk < hi - 1e-12)
+        assert o["max_applied_index_in_interval"] == pytest.approx(
+            float(np.max(r.index_applied[inside])), rel=1e-12)
+    assert o["p0"] == pytest.approx(float(np.linalg.norm(r.p_rf[0])), rel=1e-12)
+    assert o["e0"] == pytest.approx(abs(float(r.e_dv[0])), rel=1e-12)
+    rows = sec6_claims({"paper-dob14": (sc, r)})
+    u_row = next(x for x in rows if "u_f ∈ U" in x["claim"])
+    if o["max_applied_index_in_interval"] is not None:
+        expect = "reproduced" if o["max_applied_index_in_interval"] <= 1 + 1e-6 else "refuted"
+        assert u_row["verdict"] == expect
