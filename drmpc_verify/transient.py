@@ -1,0 +1,947 @@
+"""Rigorous enclosures of the transient peak ``sup_{t>=0} ||e^{At}||_2`` of a Hurwitz matrix.
+
+Theorem 1 (2) needs ``max_{t>=t0} ||e^{(W-LC)(t-t0)}||`` for the DOB (19); the
+paper bounds it through (32) by ``||Theta|| ||Theta^{-1}||``, which can be far from
+the peak.  This module computes the peak itself, as a certified interval
+``[lower, upper]``: ``lower`` is a guaranteed lower bound of ``||e^{A t_peak}||_2``
+(hence of the supremum) and ``upper`` a guaranteed upper bound of the supremum.
+
+Every bound that enters ``lower`` or ``upper`` is computed in ball arithmetic
+(python-flint ``arb``/``arb_mat``); floating point (NumPy) is used only to *guess*
+eigenvalues, eigenvectors and the location of the peak, and every guess is then
+certified or discarded.  The float entries of ``A`` are taken as exact.
+
+Proof method (:func:`transient_peak`)
+--------------------------------------
+1. Hurwitz certificate.  ``P`` solving ``A^T P + P A = -I`` is computed in floats
+   (Kronecker form) and taken as exact; ``P > 0`` and ``A^T P + P A < 0`` are then
+   proved by ball Cholesky factorisations (every pivot certainly positive).  If
+   that fails (``kappa(P)`` up to ~1e20 defeats a float ``P``), ``P`` is recomputed
+   by an arb solve at twice the precision, the Kronecker matrix being formed in arb
+   (its float diagonal ``A_ii + A_jj`` rounds).  Then ``V = x^T P x`` is a strict
+   Lyapunov function, so ``A`` is Hurwitz, and since ``V`` is non-increasing,
+   ``||e^{At}||^2 <= lambda_max(E_j^T P E_j) / lambda_min(P)`` for all
+   ``t >= t_j`` (``E_j = e^{A t_j}``): this is the *tail bound*, and with
+   ``t_j = 0`` the a-priori bound ``kappa(P) = lambda_max(P)/lambda_min(P)``
+   (``lambda_min(P) >= 1/lambda_max(P^{-1})``, accurate even for huge ``kappa``).
+2. Fast path.  If ``lambda_max(A + A^T) <= 0`` is proved (log-norm
+   ``mu2(A) <= 0``), ``||e^{At}|| <= e^{mu2 t} <= 1 = ||e^{A 0}||``: the
+   enclosure is ``[1, 1]`` at ``t = 0``.
+3. Interval bound.  With ``S(t) = e^{A^T t} e^{A t}`` and ``D(X) = A^T X + X A``,
+   ``S(a + s) = e^{A^T s} S(a) e^{A s}`` and ``S^{(k)}(a + s) = e^{A^T s} D^k(S(a))
+   e^{A s}``.  Taylor's theorem for ``x^T S(a+s) x`` (``|x| = 1``) gives, for
+   ``s`` in ``[0, h]``::
+
+       ||e^{A(a+s)}||^2 <= max(lmax(S_0), lmax(S_0 + h S_1))
+                           + sum_{k=2}^{K-1} h^k/k! ||S_k||
+                           + h^K/K! ||S_K|| rho(h),
+
+   where ``S_k = D^k(S(a))`` (``K = 5``); the first-order part is linear in ``s``
+   (its maximum over ``[0, h]`` is at an end point) and ``rho(h) >=
+   sup_{s<=h} ||e^{As}||^2`` is ``min(e^{2 max(mu2, 0) h}, kappa(P), G)`` with ``G``
+   an upper bound of the whole supremum already proved (during the first sweep,
+   the bound proved on ``[0, a] >= [0, h]``).  This is the brief's second-order
+   bound with the *matrix function* ``S`` expanded instead of ``g(s)`` with
+   ``c2 = ||A^T(A+A^T) + (A+A^T)A||``: the brief's bound is correct, but its error
+   term ``h^2 c2 ||E||^2 / 2`` scales with ``||A||^2``, which for non-normal ``A``
+   exceeds the actual curvature of ``S`` by orders of magnitude (``A = [[-1, 1000],
+   [0, -2]]``: ``c2 ~ 2e6`` against ``||S''|| / ||S|| ~ 4`` at the peak), so the
+   number of intervals would explode.  The midpoint of ``s -> lmax(S_0 + s S_1)``
+   is bounded by convexity from the parent interval before it is computed.
+4. Certified eigenvalue bounds.  ``lmax(M) <= mu`` for a ball matrix enclosing a
+   symmetric matrix is proved by all coefficients of ``det(y I - (M - mu I))``
+   being certainly ``>= 0`` (a real-rooted polynomial with nonnegative
+   coefficients has no positive root), else by a ball Cholesky factorisation of
+   ``mu I - M``; ``mu`` is a float estimate plus a slack of 4e-15 relative,
+   enlarged on failure, with the Frobenius norm as the last resort.  Lower bounds
+   are Rayleigh quotients ``v^T S v / v^T v`` computed in arb.
+5. Enclosures of ``e^{At}``.  ``arb_mat.exp`` afresh at each grid point of the
+   sweep (propagating ``E_{k+1} = E_k e^{Ah}`` suffers from the wrapping effect:
+   radii grew by 1e140 over 200 steps on a non-normal 5x5), at doubled precision
+   when the ball of ``||E||_F^2`` is wider than ``2^(-0.6 prec)`` relative (Arb's
+   squarings lose accuracy polynomially in ``||A|| t`` for non-normal ``A``);
+   bisection midpoints use ``S(m) = F^T S(a) F`` with a cached ``F = e^{A h/2}``
+   when ``h ||A||_F <= 1/4`` (step ``h/2 <= 1/(8 ||A||_F)``).  Times are exact dyadic balls.
+6. Branch and bound on ``[0, t_tail]``: a sweep on a dyadic grid that starts at
+   ``~1/(8 ||A||_F)`` and doubles up to ``T_slow/16`` (so fast transients are
+   resolved), stopping at the first grid point where the certified tail bound is
+   below the current lower bound; then intervals are split (largest upper bound
+   first; those below ``lower (1 + rtol/2)`` are discarded) until
+   ``max upper <= lower (1 + rtol)``.  The lower bound is the best certified grid
+   point, refined by a safeguarded Newton search on ``f'(t) = v^T S_1 v`` and
+   certified again at the reported float ``t_peak``.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+import flint
+import numpy as np
+from flint import arb, arb_mat
+
+from .errors import DrmpcError, ScenarioError
+
+__all__ = [
+    "NotHurwitzError",
+    "TransientEnclosure",
+    "transient_peak",
+    "norm2_enclosure",
+    "expm_enclosure",
+]
+
+#: order of the Taylor expansion of S(a + s) used on intervals (remainder of order K)
+_TAYLOR_ORDER = 5
+#: relative slacks tried when certifying an eigenvalue upper bound
+_SLACKS = (4e-15, 1e-12, 1e-9, 1e-6, 1e-3)
+_INF = math.inf
+
+
+class NotHurwitzError(DrmpcError, ValueError):
+    """``A`` is not a finite real square matrix, or it is not (provably) Hurwitz."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TransientEnclosure:
+    """Certified enclosure of ``sup_{t>=0} ||e^{At}||_2``.
+
+    Attributes
+    ----------
+    lower : float
+        Certified lower bound of ``||e^{A t_peak}||_2``, hence of the supremum.
+    upper : float
+        Certified upper bound of the supremum (rounded outward).
+    t_peak : float
+        Time (exact float) at which ``lower`` is attained.
+    rel_width : float
+        ``(upper - lower) / lower`` (rounded up).
+    intervals : int
+        Number of time intervals whose bound was computed (branch and bound).
+    t_tail : float
+        For ``t >= t_tail`` the Lyapunov tail bound is ``<= lower`` (when the
+        search ran to completion; otherwise the tail bound enters ``upper``).
+    method : str
+        Short description of the proof.
+
+    Notes
+    -----
+    Implements the enclosure of ``max_t ||e^{(W-LC)t}||`` needed by Theorem 1 (2)
+    (a sharp replacement of (32)).
+    """
+
+    lower: float
+    upper: float
+    t_peak: float
+    rel_width: float
+    intervals: int
+    t_tail: float
+    method: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary of the fields."""
+        return {
+            "lower": float(self.lower),
+            "upper": float(self.upper),
+            "t_peak": float(self.t_peak),
+            "rel_width": float(self.rel_width),
+            "intervals": int(self.intervals),
+            "t_tail": float(self.t_tail),
+            "method": str(self.method),
+        }
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+@contextmanager
+def _precision(prec: int) -> Iterator[None]:
+    old = flint.ctx.prec
+    flint.ctx.prec = prec
+    try:
+        yield
+    finally:
+        flint.ctx.prec = old
+
+
+def _up(x: arb) -> float:
+    """Float >= every point of the ball ``x`` (``inf`` if ``x`` is not finite)."""
+    if not x.is_finite():
+        return _INF
+    v = float(x.upper())
+    if not arb(v) >= x:
+        v = math.nextafter(v, _INF)
+    return v
+
+
+def _down(x: arb) -> float:
+    """Float <= every point of the ball ``x`` (``-inf`` if ``x`` is not finite)."""
+    if not x.is_finite():
+        return -_INF
+    v = float(x.lower())
+    if not arb(v) <= x:
+        v = math.nextafter(v, -_INF)
+    return v
+
+
+def _fmul(x: float, y: float) -> float:
+    """Upper bound of ``x * y`` for floats ``x, y >= 0``."""
+    return math.nextafter(x * y, _INF)
+
+
+def _fadd(x: float, y: float) -> float:
+    """Upper bound of ``x + y``."""
+    return math.nextafter(x + y, _INF)
+
+
+def _to_float(M: arb_mat) -> np.ndarray:
+    """Midpoints of a ball matrix as a float array (a guess, never a proof)."""
+    return np.array([float(e) for e in M.entries()], dtype=float).reshape(M.nrows(), M.ncols())
+
+
+def _eigh(M: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Float eigen-decomposition of a symmetric guess, or None if it is not finite."""
+    if not np.all(np.isfinite(M)):
+        return None
+    try:
+        return np.linalg.eigh(M)
+    except np.linalg.LinAlgError:
+        return None
+
+
+def _arb_matrix(M: Any) -> arb_mat:
+    if isinstance(M, arb_mat):
+        return M
+    a = np.asarray(M, dtype=float)
+    if a.ndim != 2:
+        raise ScenarioError("M", a.shape, "a 2-d matrix")
+    if not np.all(np.isfinite(a)):
+        raise ScenarioError("M", "non-finite entries", "finite real entries")
+    return arb_mat(a.tolist())
+
+
+def _coeffs_nonneg(M: arb_mat, strict: bool) -> bool:
+    """All coefficients of ``det(y I - M)`` certainly ``> 0`` (strict) or ``>= 0``."""
+    cs = M.charpoly().coeffs()
+    if strict:
+        return all(c > 0 for c in cs)
+    return all(c >= 0 for c in cs)
+
+
+def _chol_pd(M: arb_mat) -> bool:
+    """Prove that the symmetric matrix enclosed by ``M`` is positive definite.
+
+    Cholesky factorisation in ball arithmetic on the lower triangle: every pivot
+    certainly ``> 0`` means that the exact pivots of the enclosed symmetric matrix,
+    which lie in the balls, are positive.  Slower than the characteristic polynomial
+    but accurate for ill-conditioned or clustered spectra.
+    """
+    n = M.nrows()
+    a = M.entries()
+    L: list[list[arb]] = [[arb(0)] * n for _ in range(n)]
+    for j in range(n):
+        d = a[j * n + j]
+        Lj = L[j]
+        for k in range(j):
+            d -= Lj[k] * Lj[k]
+        if not d > 0:
+            return False
+        r = d.sqrt()
+        Lj[j] = r
+        for i in range(j + 1, n):
+            x = a[i * n + j]
+            Li = L[i]
+            for k in range(j):
+                x -= Li[k] * Lj[k]
+            Li[j] = x / r
+    return True
+
+
+def _frobenius_upper(M: arb_mat) -> float:
+    """Upper bound of ``||M||_F`` (>= ``||M||_2``); ``M`` encloses a symmetric matrix."""
+    return _up((M * M).trace().nonnegative_part().sqrt())
+
+
+def _lmax_upper(M: arb_mat, est: float | None = None, scale: float | None = None) -> float:
+    """Certified float upper bound of ``lambda_max`` of the symmetric matrix enclosed by ``M``.
+
+    Parameters
+    ----------
+    M : arb_mat, (n, n)
+        Ball matrix that contains the (symmetric) matrix of interest.
+    est : float, optional
+        Float estimate of the largest eigenvalue (computed if omitted).
+    scale : float, optional
+        Magnitude used for the slack (default ``max(|est|, ||mid M||_F)``).
+
+    Notes
+    -----
+    ``lambda_max <= mu`` because ``det(y I - (M - mu I))`` is real-rooted (the
+    matrix is symmetric) with certainly nonnegative coefficients, so it has no
+    root ``y > 0``; if that test is inconclusive, ``mu I - M > 0`` is proved by a
+    ball Cholesky factorisation; the slack is enlarged on failure, and the
+    Frobenius norm is the last resort.
+    """
+    if est is None or scale is None:
+        Mf = _to_float(M)
+        Mf = 0.5 * (Mf + Mf.T)
+        if est is None:
+            wV = _eigh(Mf)
+            est = float(wV[0][-1]) if wV is not None else _INF
+        if scale is None:
+            scale = float(np.linalg.norm(Mf))
+    if not (math.isfinite(est) and math.isfinite(scale)):
+        return _frobenius_upper(M)
+    scale = max(abs(est), scale)
+    if scale == 0.0:
+        if _coeffs_nonneg(M, strict=False):
+            return 0.0
+        scale = 1e-300
+    for rel in _SLACKS:
+        mu = est + rel * scale
+        shifted = M - arb(mu)
+        if _coeffs_nonneg(shifted, strict=False) or _chol_pd(-shifted):
+            return mu
+    return _frobenius_upper(M)
+
+
+def _lmin_lower(M: arb_mat) -> float:
+    """Certified float lower bound of ``lambda_min`` of the symmetric matrix enclosed by ``M``."""
+    return -_lmax_upper(-M)
+
+
+def _rayleigh_lower(S: arb_mat, v: np.ndarray) -> float:
+    """Certified lower bound of ``lambda_max(S)`` by the Rayleigh quotient of the float ``v``."""
+    vm = arb_mat([[float(x)] for x in v])
+    vt = vm.transpose()
+    num = (vt * S * vm)[0, 0]
+    den = (vt * vm)[0, 0]
+    if not den > 0:
+        return -_INF
+    return _down(num / den)
+
+
+def _validate_square(A: Any, name: str = "A") -> np.ndarray:
+    try:
+        a = np.asarray(A)
+    except Exception as exc:  # pragma: no cover - exotic inputs
+        raise NotHurwitzError(f"{name}: not convertible to an array ({exc})") from None
+    if a.dtype.kind == "c":
+        raise NotHurwitzError(f"{name}: complex entries; expected a real square matrix")
+    try:
+        a = np.array(a, dtype=float)
+    except (TypeError, ValueError):
+        raise NotHurwitzError(f"{name}: entries are not real numbers; expected a real "
+                              "square matrix") from None
+    if a.ndim != 2 or a.shape[0] != a.shape[1] or a.shape[0] == 0:
+        raise NotHurwitzError(f"{name}: shape {a.shape}; expected a non-empty square (n, n) "
+                              "matrix")
+    if not np.all(np.isfinite(a)):
+        raise NotHurwitzError(f"{name} ({a.shape[0]}x{a.shape[1]}): non-finite entries (NaN or "
+                              "inf); expected a finite real matrix")
+    return a
+
+
+# --------------------------------------------------------------------------- public helpers
+
+
+def expm_enclosure(A: Any, t: float | arb, *, prec: int = 106) -> arb_mat:
+    """Rigorous ball enclosure of ``e^{A t}``.
+
+    Parameters
+    ----------
+    A : (n, n) array_like or arb_mat
+        Real matrix; float entries are taken as exact.
+    t : float or arb
+        Time (a float is exact; an ``arb`` ball gives an enclosure for all its points).
+    prec : int, optional
+        Working precision in bits (restored afterwards).
+
+    Returns
+    -------
+    arb_mat, (n, n)
+        Ball matrix containing ``e^{At}``.
+
+    Notes
+    -----
+    Wraps ``arb_mat.exp`` (Arb's rigorous scaling and squaring with a bounded
+    Taylor remainder); mpmath's ``iv.expm`` would not be rigorous.
+    """
+    with _precision(prec):
+        Aa = A if isinstance(A, arb_mat) else arb_mat(_validate_square(A).tolist())
+        tt = t if isinstance(t, arb) else arb(float(t))
+        return (Aa * tt).exp()
+
+
+def norm2_enclosure(M: Any, *, prec: int = 106) -> tuple[float, float]:
+    """Rigorous enclosure ``[lo, hi]`` of the spectral norm ``||M||_2``.
+
+    Parameters
+    ----------
+    M : (m, n) arb_mat or array_like
+        Ball matrix (every matrix in it is covered) or float matrix (exact).
+    prec : int, optional
+        Working precision in bits (restored afterwards).
+
+    Returns
+    -------
+    (float, float)
+        ``lo <= ||M||_2 <= hi``, rounded outward.
+
+    Notes
+    -----
+    ``||M||^2 = lambda_max(M^T M)``: the lower end is a Rayleigh quotient at the
+    float top right-singular vector, the upper end a certified eigenvalue bound
+    (nonnegative characteristic-polynomial coefficients of ``M^T M - mu I``).
+    """
+    with _precision(prec):
+        Ma = _arb_matrix(M)
+        # scale by an exact power of two so that float guesses neither underflow nor
+        # overflow (the NumPy Frobenius/eig of tiny entries underflows to 0)
+        big = arb(0)
+        for e in Ma.entries():
+            big = big.max(abs(e).upper())
+        if not big.is_finite():
+            return 0.0, _INF
+        if big.is_zero():
+            return 0.0, 0.0
+        man, ex = big.man_exp()
+        bits = int(ex) + int(man).bit_length()
+        if abs(bits) > 8:
+            scale = arb(2) ** (-bits)
+            lo_s, hi_s = norm2_enclosure(Ma * scale, prec=prec)
+            back = arb(2) ** bits
+            return _down(arb(lo_s) * back), _up(arb(hi_s) * back)
+        S = Ma.transpose() * Ma
+        Sf = _to_float(S)
+        Sf = 0.5 * (Sf + Sf.T)
+        w, V = np.linalg.eigh(Sf)
+        hi2 = _lmax_upper(S, float(w[-1]), float(np.linalg.norm(Sf)))
+        lo2 = _rayleigh_lower(S, V[:, -1])
+        lo = _down(arb(max(lo2, 0.0)).sqrt()) if lo2 > 0 else 0.0
+        hi = _up(arb(hi2).sqrt()) if hi2 > 0 else 0.0
+        return max(lo, 0.0), hi
+
+
+# --------------------------------------------------------------------------- main solver
+
+
+class _Point:
+    """Data at one grid time ``t``: ``S = e^{A^T t} e^{A t}``, its derivatives, guesses."""
+
+    __slots__ = ("t", "ta", "S", "D1", "nrm", "Sf", "D1f", "est", "lam0", "tr")
+
+    def __init__(self, ta: arb, S: arb_mat, Aa: arb_mat, order: int) -> None:
+        self.ta = ta  # the time, as a ball (exact for dyadic grids)
+        self.t = float(ta.mid())  # float label of the time
+        self.S = S
+        X = S
+        derivs = []
+        for _ in range(order):
+            W = X * Aa
+            X = W + W.transpose()
+            derivs.append(X)
+        self.D1 = derivs[0]
+        # nrm[k] >= ||D^k S||_2 for k = 1..order (nrm[0] unused)
+        self.nrm = [0.0] + [_frobenius_upper(Dk) for Dk in derivs]
+        self.Sf = _to_float(S)
+        self.Sf = 0.5 * (self.Sf + self.Sf.T)
+        self.D1f: np.ndarray | None = None
+        self.est = -_INF  # float estimate of lambda_max(S)
+        self.lam0: float | None = None  # certified upper bound of lambda_max(S)
+        self.tr = _up(S.trace())  # lambda_max(S) <= tr(S) (S is positive semidefinite)
+
+
+class _Interval:
+    __slots__ = ("a", "h", "pt", "U", "tight", "lam1")
+
+    def __init__(self, a: float, h: float, pt: _Point, U: float, tight: bool,
+                 lam1: float) -> None:
+        self.a = a
+        self.h = h
+        self.pt = pt
+        self.U = U
+        self.tight = tight
+        self.lam1 = lam1  # upper bound of lambda_max(S_0 + h S_1) used in U
+
+
+class _Solver:
+    def __init__(self, A: np.ndarray, rtol: float, max_intervals: int, prec: int) -> None:
+        self.A = A
+        self.n = A.shape[0]
+        self.rtol = rtol
+        self.max_intervals = max_intervals
+        self.prec = prec
+        self.Aa = arb_mat(A.tolist())
+        self.AT = self.Aa.transpose()
+        self.K = _TAYLOR_ORDER
+        self.count = 0
+        self.lower_sq = 1.0  # ||e^{A 0}||^2 = 1 exactly
+        self.t_peak = 0.0
+        self.refinements = 0
+        self.exp_cache: dict[float, arb_mat] = {}
+        self.nA = float(np.linalg.norm(A))
+        # relative radius of e^{At} accepted before the precision is raised
+        self.exp_rtol = arb(2.0 ** (-0.6 * min(prec, 106)))
+        self.refined_sq = 1.0
+
+    # ---- certificates -------------------------------------------------------------
+
+    def _lyapunov(self) -> None:
+        """Prove ``P > 0`` and ``A^T P + P A < 0`` for a computed ``P`` (else raise)."""
+        n = self.n
+        A = self.A
+        re_max = float(np.max(np.linalg.eigvals(A).real))
+        I = np.eye(n)
+        # A^T P + P A = -I, row-major vec: (A^T (x) I + I (x) A^T) vec(P) = -vec(I)
+        Kron = np.kron(A.T, I) + np.kron(I, A.T)
+        for attempt in ("float", "arb"):
+            if attempt == "float":
+                try:
+                    P = np.linalg.solve(Kron, -I.reshape(-1)).reshape(n, n)
+                except np.linalg.LinAlgError:
+                    continue
+                if not np.all(np.isfinite(P)):
+                    continue
+                Pa = arb_mat((0.5 * (P + P.T)).tolist())
+            else:
+                Pa = self._lyapunov_arb()
+                if Pa is None:
+                    continue
+            M = self.AT * Pa + Pa * self.Aa
+            if _chol_pd(-M) and _chol_pd(Pa):
+                self.P = Pa
+                # lambda_min(P) >= 1/lambda_max(P^{-1}): accurate even when kappa(P) is
+                # huge, where a float estimate of lambda_min(P) is not
+                nu = _lmin_lower(Pa)
+                try:
+                    lam_inv = _lmax_upper(Pa.inv())
+                    if lam_inv > 0 and math.isfinite(lam_inv):
+                        nu = max(nu, _down(1 / arb(lam_inv)))
+                except (ZeroDivisionError, ValueError):
+                    pass
+                self.nu = nu if nu > 0 else 0.0
+                self.kappa = (_up(arb(_lmax_upper(Pa)) / arb(nu)) if nu > 0 else _INF)
+                return
+        if re_max >= 0:
+            raise NotHurwitzError(
+                f"A ({n}x{n}): not Hurwitz, max Re(eig) = {re_max:.3e} >= 0; expected all "
+                "eigenvalues in Re < 0 [Theorem 1 (2)]")
+        raise NotHurwitzError(
+            f"A ({n}x{n}): Hurwitz property could not be proven (float max Re(eig) = "
+            f"{re_max:.3e}; no Lyapunov certificate at {self.prec} bits); try a larger prec "
+            "[Theorem 1 (2)]")
+
+    def _lyapunov_arb(self) -> arb_mat | None:
+        """Lyapunov solution from a solve at twice the precision (for ill-conditioned A).
+
+        The midpoints are kept at that precision (rounding them to floats would spoil
+        the residual when ``kappa(P)`` is large); symmetry is imposed exactly.
+        """
+        n = self.n
+        I = np.eye(n)
+        with _precision(2 * self.prec):
+            # the two Kronecker terms are exact in floats, their sum is formed in arb (the
+            # float sum A_ii + A_jj rounds, which kappa(P) ~ 1e20 would amplify)
+            Kron = arb_mat(np.kron(self.A.T, I).tolist()) + arb_mat(np.kron(I, self.A.T).tolist())
+            try:
+                sol = Kron.solve(
+                    arb_mat([[-x] for x in np.eye(n).reshape(-1)]))
+            except (ZeroDivisionError, ValueError):
+                return None
+            mids = [e.mid() for e in sol.entries()]
+            if not all(m.is_finite() for m in mids):
+                return None
+            P = arb_mat(n, n)
+            for i in range(n):
+                for j in range(n):
+                    P[i, j] = (mids[i * n + j] + mids[j * n + i]) / 2
+        return P
+
+    # ---- building blocks ----------------------------------------------------------
+
+    def _rho(self, h: float, G: float) -> float:
+        """Upper bound of ``sup_{s in [0, h]} ||e^{As}||^2``."""
+        e = _up((arb(2) * arb(self.mu_plus) * arb(h)).exp())
+        return min(e, self.kappa, G)
+
+    def _new_point(self, ta: arb, S_prev: arb_mat | None = None,
+                   step: float = 0.0) -> tuple[_Point, arb_mat | None]:
+        """Point data at ``ta``; ``S = F^T S_prev F`` with ``F = e^{A step}`` if ``step`` is short.
+
+        Long steps recompute ``e^{At}`` afresh: propagating ``E_{k+1} = E_k e^{Ah}``
+        suffers from the wrapping effect (ball radii grow geometrically for
+        non-normal ``A``).  For ``step ||A||_F <= 1/8`` the growth of the radii along
+        a chain of halving steps is at most ``e^{2 sum h ||A||} <= e^{1/2}``.
+        """
+        E: arb_mat | None
+        if S_prev is not None and step * self.nA <= 0.125:
+            F = self.exp_cache.get(step)
+            if F is None:
+                F = (self.Aa * arb(step)).exp()
+                self.exp_cache[step] = F
+            S = F.transpose() * S_prev * F
+            E = None
+        else:
+            E, S = self._expm_arb(ta)
+        pt = _Point(ta, S, self.Aa, self.K)
+        wV = _eigh(pt.Sf)
+        if wV is None:
+            pt.est = _INF  # no usable guess: the bounds fall back to trace / Frobenius
+            return pt, E
+        w, V = wV
+        pt.est = float(w[-1])
+        if pt.est > self.lower_sq * (1.0 + 1e-15):
+            lo = _rayleigh_lower(S, V[:, -1])
+            if lo > self.lower_sq:
+                self.lower_sq = lo
+                self.t_peak = pt.t
+        return pt, E
+
+    def _poly(self, pt: _Point, h: float, G: float) -> float:
+        """Upper bound of the terms of order >= 2 (Taylor part and remainder)."""
+        K = self.K
+        total = 0.0
+        p = h
+        for k in range(2, K + 1):
+            p = math.nextafter(_fmul(p, h) / k, _INF)  # >= h^k / k!
+            term = _fmul(p, pt.nrm[k])
+            if k == K:
+                term = _fmul(term, self._rho(h, G))
+            total = _fadd(total, term)
+        return total
+
+    def _lam0(self, pt: _Point) -> float:
+        if pt.lam0 is None:
+            if math.isfinite(pt.est):
+                pt.lam0 = min(_lmax_upper(pt.S, pt.est, float(np.linalg.norm(pt.Sf))), pt.tr)
+            else:
+                pt.lam0 = pt.tr
+        return pt.lam0
+
+    def _lam1_tight(self, pt: _Point, h: float) -> float:
+        M = pt.S + arb(h) * pt.D1
+        if pt.D1f is None:
+            D1f = _to_float(pt.D1)
+            pt.D1f = 0.5 * (D1f + D1f.T)
+        Mf = pt.Sf + h * pt.D1f
+        wV = _eigh(Mf)
+        if wV is None:
+            return _frobenius_upper(M)
+        return _lmax_upper(M, float(wV[0][-1]), float(np.linalg.norm(Mf)))
+
+    def _bound(self, pt: _Point, h: float, G: float, *, tight: bool,
+               lam1_hint: float | None = None) -> _Interval:
+        self.count += 1
+        poly = self._poly(pt, h, G)
+        if tight:
+            lam0 = self._lam0(pt)
+            lam1 = self._lam1_tight(pt, h)
+        else:
+            lam0 = pt.lam0 if pt.lam0 is not None else pt.tr
+            lam1 = _fadd(lam0, _fmul(h, pt.nrm[1]))
+            if lam1_hint is not None:
+                lam1 = min(lam1, lam1_hint)
+        U = _fadd(max(lam0, lam1), poly)
+        return _Interval(pt.t, h, pt, U, tight, lam1)
+
+    def _tighten(self, iv: _Interval, G: float) -> _Interval:
+        self.count += 1
+        poly = self._poly(iv.pt, iv.h, G)
+        lam0 = self._lam0(iv.pt)
+        lam1 = min(self._lam1_tight(iv.pt, iv.h), iv.lam1)
+        return _Interval(iv.a, iv.h, iv.pt, _fadd(max(lam0, lam1), poly), True, lam1)
+
+    def _tail_sq(self, E: arb_mat, bound_needed: float | None) -> float | None:
+        """Certified ``lambda_max(E^T P E)/lambda_min(P)``, or None if it cannot meet the need."""
+        if not self.nu > 0:
+            return None if bound_needed is not None else _INF
+        T = E.transpose() * self.P * E
+        Tf = _to_float(T)
+        Tf = 0.5 * (Tf + Tf.T)
+        wV = _eigh(Tf)
+        if wV is None:
+            return None if bound_needed is not None else _up(arb(_frobenius_upper(T)) /
+                                                              arb(self.nu))
+        est = float(wV[0][-1])
+        if bound_needed is not None and est / self.nu > bound_needed * (1.0 - 1e-9):
+            return None
+        mu = _lmax_upper(T, est, float(np.linalg.norm(Tf)))
+        val = _up(arb(mu) / arb(self.nu))
+        if bound_needed is not None and val > bound_needed:
+            return None
+        return val
+
+    def _expm_arb(self, t: float | arb) -> tuple[arb_mat, arb_mat]:
+        """Enclosures of ``E = e^{At}`` and ``S = E^T E``, at raised precision if needed.
+
+        Arb's scaling and squaring loses a constant factor of relative accuracy per
+        squaring when ``A`` is far from normal, i.e. accuracy falls polynomially in
+        ``||A|| t``; doubling the precision (up to 16 times) restores it.  The test
+        is on ``tr S = ||E||_F^2`` (one scalar), a heuristic: soundness never depends
+        on it, only the width of the balls does.
+        """
+        ta = t if isinstance(t, arb) else arb(t)
+        prec = self.prec
+        E = (self.Aa * ta).exp()
+        S = E.transpose() * E
+        for _ in range(4):
+            tr = S.trace()
+            if tr.rad() <= self.exp_rtol * abs(tr.mid()):
+                break
+            prec *= 2
+            with _precision(prec):
+                E = (self.Aa * ta).exp()
+            S = E.transpose() * E
+        return E, S
+
+    def _fderivs(self, t: float) -> tuple[float, float, float]:
+        """Float guesses of ``f, f', f''`` for ``f(t) = lambda_max(S(t))`` (no proof)."""
+        E, _ = self._expm_arb(t)
+        Ef = _to_float(E)
+        A = self.A
+        S = Ef.T @ Ef
+        wV = _eigh(S)
+        if wV is None:
+            return -_INF, 0.0, 0.0
+        w, V = wV
+        v = V[:, -1]
+        lam = float(w[-1])
+        S1 = A.T @ S + S @ A
+        S2 = A.T @ S1 + S1 @ A
+        S1v = S1 @ v
+        f1 = float(v @ S1v)
+        f2 = float(v @ S2 @ v)
+        for i in range(len(w) - 1):
+            gap = lam - float(w[i])
+            if gap > 1e-14 * max(abs(lam), 1e-300):
+                f2 += 2.0 * float(V[:, i] @ S1v) ** 2 / gap
+        return lam, f1, f2
+
+    def _refine(self, t0: float, lo: float, hi: float) -> None:
+        """Safeguarded Newton search of a local maximum of ``f`` in ``[lo, hi]``; certify it.
+
+        ``f'(t) = v^T S_1 v`` and ``f'' = v^T S_2 v + 2 sum_i (u_i^T S_1 v)^2/(lambda_1 -
+        lambda_i)`` (eigenvalue perturbation theory) in floats; a bisection step on the
+        sign of ``f'`` replaces every Newton step that leaves the bracket.  Only the
+        final point matters, and it is certified in arb.
+        """
+        lo = max(lo, 0.0)
+        if not hi > lo:
+            return
+        t = min(max(t0, lo), hi)
+        best_t, best_f = t, -_INF
+        for _ in range(60):
+            f, f1, f2 = self._fderivs(t)
+            if f > best_f:
+                best_t, best_f = t, f
+            if f1 > 0:
+                lo = t
+            else:
+                hi = t
+            if f2 < 0:
+                tn = t - f1 / f2
+            else:
+                tn = 0.5 * (lo + hi)
+            if not lo < tn < hi:
+                tn = 0.5 * (lo + hi)
+            if abs(tn - t) <= 4e-16 * max(abs(t), 1e-300) or hi - lo <= 1e-15 * max(hi, 1e-300):
+                break
+            t = tn
+        E, S = self._expm_arb(best_t)
+        Sf = _to_float(S)
+        wV = _eigh(0.5 * (Sf + Sf.T))
+        lo_sq = _rayleigh_lower(S, wV[1][:, -1]) if wV is not None else -_INF
+        self.refinements += 1
+        if lo_sq > self.lower_sq:
+            self.lower_sq = lo_sq
+            self.t_peak = best_t
+        self.refined_sq = self.lower_sq
+
+    # ---- driver -------------------------------------------------------------------
+
+    def setup(self) -> bool:
+        """Certificates (Hurwitz, kappa(P), log-norm); True if ``mu2(A) <= 0`` is proved."""
+        self._lyapunov()
+        B = self.Aa + self.AT
+        if _coeffs_nonneg(B, strict=False):
+            return True
+        lam = _lmax_upper(B)
+        self.mu_plus = max(lam / 2.0, 0.0)  # >= max(mu2(A), 0)
+        return lam <= 0.0
+
+    def run(self) -> TransientEnclosure:
+        if self.setup():
+            return TransientEnclosure(
+                lower=1.0, upper=1.0, t_peak=0.0, rel_width=0.0, intervals=0, t_tail=0.0,
+                method="Lyapunov-certified Hurwitz; log-norm mu2(A) <= 0 proved in arb, so "
+                       "||e^{At}|| <= e^{mu2 t} <= 1 = ||e^{A 0}||")
+        nA = float(np.linalg.norm(self.A))
+        eig = np.linalg.eigvals(self.A)
+        slow = float(np.min(np.abs(eig.real)))
+        slow = max(slow, 1e-12 * nA)
+        tau0 = 2.0 ** math.floor(math.log2(0.125 / max(nA, 1e-300)))
+        hmax_target = (1.0 / slow) / 16.0
+        m = max(0, math.floor(math.log2(max(hmax_target / tau0, 1.0))))
+        m = min(m, 900)
+        hmax = tau0 * 2.0 ** m
+        hmin = tau0 * 2.0 ** -60
+
+        # ---- phase A: sweep forward until the tail bound is below the lower bound
+        intervals: list[_Interval] = []
+        ta = arb(0)
+        pt, E = self._new_point(ta)
+        h = tau0
+        runmax = 0.0
+        tail_sq = _INF
+        t_tail = _INF
+        complete = True
+        while True:
+            # [0, h] is covered by the intervals already bounded when h <= t
+            G = runmax if (pt.t >= h and runmax > 0.0) else _INF
+            iv = self._bound(pt, h, G, tight=False)
+            intervals.append(iv)
+            runmax = max(runmax, iv.U)
+            ta = ta + arb(h)
+            pt, E = self._new_point(ta)
+            # lambda_max(E^T P E)/lambda_min(P) >= ||E||^2: no use trying before ||E|| < lower
+            val = self._tail_sq(E, self.lower_sq) if pt.est < self.lower_sq else None
+            if val is not None:
+                tail_sq, t_tail = val, _up(ta)
+                break
+            if self.count >= self.max_intervals:
+                val = self._tail_sq(E, None)
+                tail_sq = _INF if val is None else val
+                t_tail = _up(ta)
+                complete = False
+                break
+            if h < hmax and 2.0 * h <= pt.t:
+                h = 2.0 * h
+
+        # ---- local refinement of the lower bound near the best grid point
+        tb = self.t_peak
+        step = hmax
+        for iv in intervals:
+            if iv.a <= tb <= iv.a + iv.h:
+                step = iv.h
+                break
+        self._refine(tb, tb - step, min(tb + step, t_tail))
+
+        # ---- phase B: branch and bound
+        heap: list[tuple[float, int, _Interval]] = []
+        disc = tail_sq  # max of the upper bounds of everything no longer in the heap
+        serial = 0
+
+        def thr_split() -> float:
+            return self.lower_sq * (1.0 + 0.5 * self.rtol) ** 2
+
+        def thr_stop() -> float:
+            return self.lower_sq * (1.0 + self.rtol) ** 2
+
+        def offer(iv: _Interval) -> None:
+            nonlocal disc, serial
+            if iv.U <= thr_split():
+                disc = max(disc, iv.U)
+            else:
+                serial += 1
+                heapq.heappush(heap, (-iv.U, serial, iv))
+
+        for iv in intervals:
+            offer(iv)
+        final_U = disc
+        while heap:
+            negU, _, iv = heapq.heappop(heap)
+            U = -negU
+            # every interval left in the heap has an upper bound <= U
+            final_U = max(U, disc)
+            if U <= thr_stop():
+                break
+            G = final_U  # a proved bound of sup_t ||e^{At}||^2, hence of rho(h)
+            if not iv.tight:
+                offer(self._tighten(iv, G))
+                final_U = disc
+                continue
+            if self.count >= self.max_intervals or iv.h <= hmin:
+                complete = False
+                break
+            h2 = 0.5 * iv.h
+            ptm = self._new_point(iv.pt.ta + arb(h2), iv.pt.S, h2)[0]
+            # convexity of s -> lambda_max(S0 + s S1): the midpoint value is below the chord
+            hint = (_fadd(0.5 * iv.pt.lam0, 0.5 * iv.lam1) if iv.pt.lam0 is not None
+                    else None)
+            offer(self._bound(iv.pt, h2, G, tight=False, lam1_hint=hint))
+            offer(self._bound(ptm, h2, G, tight=False))
+            final_U = disc
+            if (self.lower_sq > self.refined_sq * (1.0 + 0.125 * self.rtol)
+                    and self.refinements < 12):
+                tb = self.t_peak
+                self._refine(tb, tb - 2 * h2, min(tb + 2 * h2, t_tail))
+        # certify the reported pair (t_peak, lower) once more from e^{A t_peak} itself
+        _, Sp = self._expm_arb(self.t_peak)
+        Spf = _to_float(Sp)
+        wV = _eigh(0.5 * (Spf + Spf.T))
+        rec = _rayleigh_lower(Sp, wV[1][:, -1]) if wV is not None else -_INF
+        if rec >= 1.0:
+            self.lower_sq = rec
+        else:  # cannot happen for a certified grid point; fall back to t = 0 (norm 1)
+            self.lower_sq, self.t_peak = 1.0, 0.0
+        lower = _down(arb(self.lower_sq).sqrt())
+        upper = _up(arb(max(final_U, self.lower_sq)).sqrt())
+        rel = _up((arb(upper) - arb(lower)) / arb(lower))
+        method = (f"Lyapunov-certified Hurwitz (kappa(P) <= {self.kappa:.3g}); branch and "
+                  f"bound on [0, {t_tail:.4g}] with order-{self.K} Taylor bounds of "
+                  f"e^(A's) S e^(As) in arb ({self.prec} bits); Lyapunov tail beyond")
+        if not complete:
+            method += "; stopped at max_intervals (honest, wider enclosure)"
+        return TransientEnclosure(lower=lower, upper=upper, t_peak=float(self.t_peak),
+                                  rel_width=max(rel, 0.0), intervals=self.count,
+                                  t_tail=float(t_tail), method=method)
+
+
+def transient_peak(A: Any, *, rtol: float = 1e-8, prec: int = 106,
+                   max_intervals: int = 200000) -> TransientEnclosure:
+    """Certified enclosure of ``sup_{t>=0} ||e^{At}||_2`` for a Hurwitz matrix ``A``.
+
+    Parameters
+    ----------
+    A : (n, n) array_like
+        Real Hurwitz matrix (float entries are taken as exact), e.g. ``W - L C``.
+    rtol : float, optional
+        Requested relative width ``(upper - lower)/lower``.
+    prec : int, optional
+        Working precision of the ball arithmetic in bits (restored afterwards).
+    max_intervals : int, optional
+        Budget of interval bounds; when it is exhausted the (wider) enclosure proved
+        so far is returned and ``method`` says so.
+
+    Returns
+    -------
+    TransientEnclosure
+        ``lower <= ||e^{A t_peak}||_2 <= sup_t ||e^{At}||_2 <= upper``.
+
+    Raises
+    ------
+    NotHurwitzError
+        If ``A`` is not a finite real square matrix, or if it is not Hurwitz (or the
+        Hurwitz property cannot be proven at this precision).
+    ScenarioError
+        If an option is out of range.
+
+    Notes
+    -----
+    Implements ``max_{t>=t0} ||e^{(W-LC)(t-t0)}||`` of Theorem 1 (2) (the paper bounds
+    it by (32)).  The proof method is described in the module docstring.
+    """
+    a = _validate_square(A)
+    if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and 0.0 < rtol <= 0.5):
+        raise ScenarioError("rtol", rtol, "a float in (0, 0.5]")
+    if not (isinstance(prec, int) and 53 <= prec <= 4096):
+        raise ScenarioError("prec", prec, "an integer number of bits in [53, 4096]")
+    if not (isinstance(max_intervals, int) and max_intervals >= 1):
+        raise ScenarioError("max_intervals", max_intervals, "an integer >= 1")
+    with _precision(prec):
+        return _Solver(a, float(rtol), max_intervals, prec).run()
