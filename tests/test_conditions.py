@@ -77,7 +77,7 @@ def test_margins_enclose_mpmath_and_verdicts_are_sound(a, vr, k1, k2, p, q, varr
         elif c.verdict == "fails":
             assert (m <= 0) if c.strict else (m < 0), c.id
         checked += 1
-    assert checked >= 8
+    assert checked >= 6  # lemma1.k* drop out when p q >= 1/4, lemma4 when r <= 0
 
 
 def test_verdict_rules():
