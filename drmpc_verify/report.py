@@ -327,7 +327,18 @@ def _export_html(nb: Any, title: str) -> str:
     exporter.register_preprocessor(TagRemovePreprocessor(config=cfg), enabled=True)
     nb.metadata["title"] = title
     body, _ = exporter.from_notebook_node(nb, resources={"metadata": {"name": title}})
-    return body
+    return _self_contained(body)
+
+
+def _self_contained(html: str) -> str:
+    """Drop the template's scripts loaded from the network (require.js, MathJax).
+
+    The reports need neither (no widgets; formulas are written in Unicode), and a report must
+    open offline exactly as built.
+    """
+    import re
+
+    return re.sub(r'<script[^>]*\ssrc="https?://[^"]*"[^>]*>\s*</script>\s*', "", html)
 
 
 # --------------------------------------------------------------------------- index

@@ -107,6 +107,8 @@ def test_html_has_sections_and_embedded_figures(quick_build):
             assert heading in html, f"{r.name}: section {heading!r} missing"
         # no error output and no leftover summary payload
         assert "Traceback (most recent call last)" not in html
+        assert not re.search(r'<(script|link)[^>]+(src|href)="https?://', html), \
+            f"{r.name}: the HTML loads something from the network"
         assert SUMMARY_MIME not in html
         if r.status == "complete":
             need = MIN_FIGURES.get(r.name, 1)
