@@ -701,7 +701,7 @@ class _Solver:
             for cid, key in ((f"lemma1.pq{i + 1}", "pq"), (f"lemma1.k{i + 1}", "k"),
                              ("lemma1.eq12", "eq12")):
                 if active is None or cid in active:
-                    good &= axis[i][key][0] >= max(tt, fl.get(cid, -math.inf))
+                    good &= axis[i][key][0] >= (fl[cid] if cid in fl else tt)
             pg, qg = pb.wgrid[i]  # type: ignore[index]
             # minimal change: the given weights (distance 0) when they are good enough
             dist = np.hypot(np.log(pg / pb.P[i]), np.log(qg / pb.Q[i]))
@@ -1000,7 +1000,8 @@ def _float_peak(A: np.ndarray) -> float:
 
 def place_search(sc: Scenario, *, patterns: Sequence[str] | None = None,
                  scales: Sequence[float] | None = None, refine: int = 12, rtol: float = 1e-6,
-                 certify_all: bool = False, progress: Callable[[str], None] | None = None
+                 certify_all: bool = False, min_decay: float | None = None,
+                 progress: Callable[[str], None] | None = None
                  ) -> tuple[list[ObserverCandidate], list[dict[str, Any]]]:
     """DOB (19) gains by pole placement over pole patterns and speeds, with certified peaks.
 
@@ -1019,6 +1020,8 @@ def place_search(sc: Scenario, *, patterns: Sequence[str] | None = None,
     certify_all : bool
         Enclose the peak of every grid point (for maps).  Otherwise a floating-point
         estimate ranks the scales and only each pattern's best scale is enclosed.
+    min_decay : float, optional
+        Rank only gains with ``-max Re eig(W - LC) >= min_decay`` [1/s].
 
     Returns
     -------
@@ -1050,9 +1053,11 @@ def place_search(sc: Scenario, *, patterns: Sequence[str] | None = None,
             L = place_gain(W, C, list(shape * s * ref))  # type: ignore[operator]
         except (ScenarioError, np.linalg.LinAlgError):
             return math.inf
-        v = _float_peak(W - np.outer(L, C))
-        sweep.append({"pattern": pat, "scale": float(s), "peak_estimate": v})
-        return v
+        A = W - np.outer(L, C)
+        v = _float_peak(A)
+        dec = float(-np.max(np.linalg.eigvals(A).real))
+        sweep.append({"pattern": pat, "scale": float(s), "peak_estimate": v, "decay_rate": dec})
+        return v if (min_decay is None or dec >= min_decay) else math.inf
 
     for pi, pat in enumerate(patterns):
         if _pattern(sc, pat) is None:
@@ -1066,7 +1071,8 @@ def place_search(sc: Scenario, *, patterns: Sequence[str] | None = None,
                 cand = _place_candidate(sc, pat, float(s), rtol)
                 if cand is not None:
                     out.append(cand)
-                    row.append(cand.peak_upper)
+                    row.append(cand.peak_upper if min_decay is None
+                               or cand.decay_rate >= min_decay else math.inf)
                 else:
                     row.append(math.inf)
             vals = row
@@ -1104,6 +1110,7 @@ def place_search(sc: Scenario, *, patterns: Sequence[str] | None = None,
 
 def lmi_search(sc: Scenario, *, alphas: Sequence[float] | None = None, rtol: float = 1e-6,
                include_dissipative: bool = True, certify_all: bool = True,
+               min_decay: float | None = None,
                progress: Callable[[str], None] | None = None) -> list[ObserverCandidate]:
     """DOB (19) gains from the LMI ``P W + W^T P - Y C - C^T Y^T + 2 alpha P <= 0``.
 
@@ -1120,7 +1127,8 @@ def lmi_search(sc: Scenario, *, alphas: Sequence[float] | None = None, rtol: flo
     so that ``W - L C`` is exact in floating point when ``C`` is).
 
     With ``certify_all=False`` only the alpha = 0 gain and the alpha > 0 gain with the smallest
-    floating-point peak estimate are enclosed (and returned); the others are ranked only.
+    floating-point peak estimate (among those with decay rate ``>= min_decay``, if given) are
+    enclosed (and returned); the others are ranked only.
 
     Notes
     -----
@@ -1132,6 +1140,8 @@ def lmi_search(sc: Scenario, *, alphas: Sequence[float] | None = None, rtol: flo
     n = W.shape[0]
     ref = _ref_speed(sc)
     alphas = list(alphas) if alphas is not None else list(ref * np.geomspace(1 / 64, 2.0, 7))
+    if min_decay is not None and min_decay > 0 and min_decay not in alphas:
+        alphas.append(float(min_decay))  # the least peak bound for exactly the required rate
     prog = progress or _progress_none
     out: list[ObserverCandidate] = []
     if include_dissipative:
@@ -1190,8 +1200,12 @@ def lmi_search(sc: Scenario, *, alphas: Sequence[float] | None = None, rtol: flo
             float(np.max(np.linalg.eigvalsh(0.5 * (lyap + lyap.T)))) <= 0 else None
         pending.append((float(alpha), L, float(kap.value), kchk, str(prob.status)))
     if not certify_all and pending:
-        est = [_float_peak(W - np.outer(L_, C)) for _a, L_, *_r in pending]
-        pending = [pending[int(np.argmin(est))]]
+        est = []
+        for _a, L_, *_r in pending:
+            A_ = W - np.outer(L_, C)
+            dec = float(-np.max(np.linalg.eigvals(A_).real))
+            est.append(_float_peak(A_) if min_decay is None or dec >= min_decay else math.inf)
+        pending = [pending[int(np.argmin(est))]] if np.isfinite(est).any() else []
     for alpha, L, kv, kchk, status in pending:
         cand = _candidate("lmi", f"alpha = {alpha:.4g}", L, W, C, rtol, alpha=alpha, kappa=kv,
                           kappa_checked=kchk, lmi_status=status)
@@ -1258,7 +1272,9 @@ class Infeasibility:
         and that design's scenario.
     mismatch : tuple of str
         Conditions the certificate finds failing although the search's model says they
-        hold (should be empty; reported rather than hidden).
+        hold, or that the model treats as design-independent but that held for the scenario
+        as given (e.g. an equation-consistency check with an absolute tolerance that a much
+        larger observer gain exceeds).  Reported rather than hidden.
     """
 
     reading: Reading
@@ -1594,10 +1610,10 @@ def design(scenario: Scenario, objective: str = "max-margin", observer_method: s
     observer_problem = None
     if kind == "dob19" and obs_free:
         if observer_method in ("place", "both"):
-            pc, sweep = place_search(sc0, progress=prog)
+            pc, sweep = place_search(sc0, min_decay=min_decay, progress=prog)
             cands += pc
         if observer_method in ("lmi", "both"):
-            cands += lmi_search(sc0, certify_all=False, progress=prog)
+            cands += lmi_search(sc0, certify_all=False, min_decay=min_decay, progress=prog)
         chosen = _choose_observer(cands, min_decay)
         if chosen is None:
             observer_problem = (f"no DOB (19) candidate of method '{observer_method}' reaches the "
@@ -1897,6 +1913,11 @@ def _explain(pb: _Pb, solver: _Solver, prm: Mapping[str, Any], ids: Sequence[str
             if c.id in ev and ev[c.id][1]:
                 mismatch.append(c.id)
             continue
+        base_holds = pb.const.get(c.id, (math.nan, False))[1]
+        if c.id in pb.const and base_holds:
+            # not modelled as design-dependent, yet it held for the scenario as given
+            mismatch.append(c.id)
+            continue
         if c.id == "assumption1" and pb.S is not None:
             needs = f"disturbance.eta >= sup|d_v| = {pb.S:.8g} m/s (declared {pb.eta:.6g})"
         elif c.id == "assumption2":
@@ -1986,7 +2007,10 @@ def _explain(pb: _Pb, solver: _Solver, prm: Mapping[str, Any], ids: Sequence[str
                      f"re-certifies with verdict {repair['certificate_verdict']} (smallest margin "
                      f"{repair['min_normalized_margin']:.4g}).")
     if mismatch:
-        parts.append("Model/certificate disagreement on: " + ", ".join(mismatch) + ".")
+        parts.append("The certificate fails on " + ", ".join(mismatch) + " for the chosen design "
+                     "although the search's model says they hold (or, for checks the model treats "
+                     "as design-independent, they held for the scenario as given): a "
+                     "model/certificate disagreement, reported rather than hidden.")
     return Infeasibility(reading=rd, summary=" ".join(parts), fixed_failures=tuple(fixed_failures),
                          conflicts=tuple(conflicts), critical=critical, readings=readings,
                          repair=repair, mismatch=tuple(mismatch))

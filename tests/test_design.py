@@ -30,8 +30,10 @@ from drmpc_verify.design import (
 )
 from drmpc_verify.errors import OptionError, ScenarioError
 
-#: model (float) against certificate (ball midpoints): normalized margins
-NM_ATOL = 1e-9
+#: model against certificate, normalized margins: the model uses the upper ends of the
+#: certified enclosures (sup|d_v|, sup|d_v'|, the transient peak: relative width <= 1e-8 at the
+#: default rtol), the certificate their midpoints
+NM_ATOL = 2e-8
 #: brute-force comparison: the search must not lose against a grid point by more than this
 BRUTE_TOL = 1e-9
 #: LMI bound against the certified lower peak bound (relative)
@@ -47,8 +49,8 @@ def _bounded(sc, eta, rate):
 
 # --------------------------------------------------------------------------- random problems
 @st.composite
-def problems(draw):
-    """Admissible DOB (14) design problems: robot, reference, horizon, weights, disturbance."""
+def problems(draw, observers=("dob14",), models=("bounded",)):
+    """Admissible design problems: robot, reference, horizon, weights, disturbance, observer."""
     a = draw(st.sampled_from([0.13, 0.1, 0.2, 0.3]))
     vr = draw(st.sampled_from([0.015, 0.0, 0.03])) * a / 0.13
     T, delta = draw(st.sampled_from([(4.0, 0.05), (2.0, 0.1), (3.0, 0.1), (2.0, 0.05)]))
@@ -58,10 +60,23 @@ def problems(draw):
     rate = draw(st.sampled_from([0.008, 0.0, 0.05, 0.5]))
     L1 = draw(st.sampled_from([15.0, 2.0, 60.0]))
     rd = draw(st.sampled_from([SYM, Reading(tightening="symmetric", lambda_r="literal"), LIT]))
-    sc = _bounded(preset("paper-dob14"), eta, rate).replace({
-        "robot.a": a, "reference.vr": vr, "horizon.T": T, "horizon.delta": delta,
-        "weights.P": [p, p], "weights.Q": [q, q], "observer.L1": L1, "design": {}})
-    return sc, rd
+    kind = draw(st.sampled_from(observers))
+    model = draw(st.sampled_from(models))
+    sc = preset("paper-dob14" if kind == "dob14" else "paper-dob19")
+    if model == "bounded":
+        sc = _bounded(sc, eta, rate)
+    elif model == "constant":
+        sc = sc.replace({"disturbance": {"model": "constant", "eta": eta, "value": -0.9 * eta}})
+    else:  # the paper's harmonic disturbance (33), amplitudes scaled to the drawn eta
+        f = eta / 0.0042
+        sc = sc.replace({"disturbance.eta": eta, "disturbance.terms": [
+            {"amplitude": 0.0024 * f, "frequency": 2.5, "phase": 1.0, "function": "sin"},
+            {"amplitude": 0.0019 * f, "frequency": 1.25, "phase": 0.0, "function": "cos"}]})
+    ch = {"robot.a": a, "reference.vr": vr, "horizon.T": T, "horizon.delta": delta,
+          "weights.P": [p, p], "weights.Q": [q, q], "design": {}}
+    if kind == "dob14":
+        ch["observer.L1"] = L1
+    return sc.replace(ch), rd
 
 
 def _brute(sc, rd, n=4):
@@ -80,8 +95,9 @@ def _brute(sc, rd, n=4):
 
 
 # --------------------------------------------------------------------------- the model
-@settings(max_examples=6)
-@given(pr=problems(), kf=st.floats(0.05, 0.95), vf=st.floats(0.0, 1.0), ef=st.floats(0.95, 1.0))
+@settings(max_examples=8)
+@given(pr=problems(observers=("dob14", "dob19"), models=("bounded", "harmonic", "constant")),
+       kf=st.floats(0.05, 0.95), vf=st.floats(0.0, 1.0), ef=st.floats(0.95, 0.999))
 def test_model_matches_certificate(pr, kf, vf, ef):
     """The search's float model of each condition equals the certificate's (independent code)."""
     from drmpc_verify.terminal import gain_interval, r_value
@@ -101,11 +117,13 @@ def test_model_matches_certificate(pr, kf, vf, ef):
     for c in an.conditions:
         if c.id not in mm or not math.isfinite(c.normalized_margin):
             continue
+        if max(abs(c.lhs), abs(c.rhs)) < 1e-12:
+            continue  # 0/0: the normalized margin is the sign of rounding errors
         seen += 1
         assert mm[c.id][0] == pytest.approx(c.normalized_margin, abs=NM_ATOL), c.id
-        if c.verdict != "inconclusive":
+        if c.verdict != "inconclusive" and abs(c.normalized_margin) > NM_ATOL:
             assert mm[c.id][1] == (c.verdict == "holds"), c.id
-    assert seen >= 12
+    assert seen >= 10
 
 
 def test_model_covers_every_certificate_condition():
@@ -233,6 +251,23 @@ def test_lmi_bound_never_below_certified_peak(freqs, cvals):
         assert math.sqrt(c.kappa) >= c.peak_lower * (1 - LMI_RTOL), c.label
         if c.alpha and c.alpha > 0 and c.kappa_checked is not None:
             assert c.decay_rate >= c.alpha * (1 - 1e-6)
+
+
+def test_min_decay_trades_peak_for_speed():
+    sc = preset("paper-dob19")
+    free = design(sc, objective="max-eta", reading=SYM, observer_method="both", explain=False)
+    fast = design(sc, objective="max-eta", reading=SYM, observer_method="both", min_decay=1.0,
+                  explain=False)
+    assert free.success and fast.success
+    assert certify(fast.scenario).verdict == "holds"
+    A = np.asarray(fast.scenario.observer.L)
+    from drmpc_verify.observer import design_observer
+
+    ev = np.linalg.eigvals(design_observer(fast.scenario.observer).A_err)
+    assert -np.max(ev.real) >= 1.0 * (1 - 1e-9) and A.shape == (4,)
+    # a faster observer pays in peak, and the peak in admissible eta (Theorem 1 (2))
+    assert fast.transient_peak["lower"] > free.transient_peak["upper"]
+    assert fast.eta_max < free.eta_max
 
 
 def test_place_search_beats_the_scenarios_poles():
