@@ -32,6 +32,13 @@ observer-error and Remark 2 conditions bound ``varrho`` from below; Lemma 1's
 ``t`` is found by bisection, vectorised over a grid of ``(k1, k2)`` that is then zoomed.
 Tolerances and the float model are the search's only; the answer is the certificate's.
 
+``max-margin`` is a lexicographic maximin (leximin): the smallest margin is maximised, then,
+with the conditions that cannot rise above it held at that level, the next smallest, and so
+on (:attr:`DesignResult.margin_profile`).  The first stage alone is degenerate: ``eps`` must
+lie in ``[r (T - delta)/T, r)`` (Lemma 3 (2) and (28)), which caps both margins at
+``1 - sqrt(1 - delta/T)`` for *every* design (0.00627 for the paper's ``delta/T = 1/80``);
+the later stages rank the designs.
+
 DOB (19) enters the conditions only through the transient peak (Theorem 1 (2), the bound
 on ``sup|e_dv|`` and Remark 2 all grow with it), so the observer is chosen first, as the
 candidate with the smallest certified peak (ties: the faster decay).  The peak cannot be
@@ -72,7 +79,10 @@ __all__ = [
     "OBJECTIVES",
     "OBSERVER_METHODS",
     "FIXABLE",
+    "POLE_PATTERNS",
     "ObserverCandidate",
+    "place_search",
+    "lmi_search",
     "Infeasibility",
     "DesignResult",
     "design",
@@ -1776,13 +1786,14 @@ def _needs_text(cid: str, rng: tuple[float, float] | None, vcap: float) -> str:
     return f"{cid} needs {lo:.6g} <= varrho <= {hi:.6g}"
 
 
-def _v_requirement(solver: _Solver, prm: Mapping[str, Any], cid: str
+def _v_requirement(solver: _Solver, prm: Mapping[str, Any], cid: str | set[str]
                    ) -> tuple[float, float] | None:
-    """``[min, max]`` of varrho for which ``cid`` alone holds for some gains (coarse grid)."""
+    """``[min, max]`` of varrho for which ``cid`` (one id or a set) holds for some gains."""
     pb = solver.pb
     g1, g2 = solver._axis_values(0, 24), solver._axis_values(1, 24)
     K1, K2 = np.meshgrid(g1, g2, indexing="ij")
-    b = pb.bounds(np.zeros(K1.size), K1.ravel(), K2.ravel(), prm, {cid})
+    b = pb.bounds(np.zeros(K1.size), K1.ravel(), K2.ravel(), prm,
+                  {cid} if isinstance(cid, str) else set(cid))
     ok = b["ok"]
     if not ok.any():
         return None
@@ -1847,6 +1858,21 @@ def _conflicts(solver: _Solver, prm: Mapping[str, Any], ids: Sequence[str], tol:
             g = max(rs[a_][0] - rs[b_][1] for a_ in range(len(rs)) for b_ in range(len(rs))
                     if a_ != b_)
             gap = g if g > 0 else None
+        if gap is None and len(cf["conditions"]) > 2:
+            # the members that bound varrho from below against the others taken together
+            low = [c for c in cf["conditions"] if needs[c] is not None and needs[c][0] > 0]
+            up = [c for c in cf["conditions"] if c not in low]
+            if low and up:
+                r_up = _v_requirement(solver, prm, set(up))
+                r_low = _v_requirement(solver, prm, set(low))
+                if r_up is not None and r_low is not None and r_low[0] > r_up[1]:
+                    gap = r_low[0] - r_up[1]
+                    cf["joint"] = {"upper_members": up, "varrho_max": r_up[1],
+                                   "lower_members": low, "varrho_min": r_low[0]}
+                    cf["needs_text"] = [
+                        f"{' + '.join(up)} together allow varrho <= {r_up[1]:.6g}",
+                        f"{' + '.join(low)} need{'s' if len(low) == 1 else ''} "
+                        f"varrho >= {r_low[0]:.6g}"]
         cf["gap"] = gap
     return out
 

@@ -199,6 +199,27 @@ def test_dob14_symmetric_tightened_repair_and_leximin():
     assert rep["scenario"].reading == SYM
 
 
+def test_paper_dob19_gains_conflict_is_computed():
+    """With the paper's k1 = k2 = 1.2 and poles, no eta works; the gap is the closed form."""
+    sc = preset("paper-dob19")
+    res = design(sc, reading=SYM, fixed=("weights", "terminal", "observer"))
+    assert not res.success
+    cf = [c for c in res.infeasibility.conflicts if c.get("joint")]
+    assert cf, res.infeasibility.conflicts
+    j = cf[0]["joint"]
+    assert set(j["upper_members"]) == {"lemma3.1", "lemma3.2"}
+    assert j["lower_members"] == ["remark2"]
+    # Lemma 3 (1) with eps >= r (T - delta)/T: varrho <= e^{-aT} r / T, r = (a - v - sqrt2 vr)/K
+    a, vr, T = sc.robot.a, sc.reference.vr, sc.horizon.T
+    K = math.hypot(sc.terminal.k1, sc.terminal.k2)
+    x = math.exp(-a * T) * (a - math.sqrt(2) * vr) / (T * K + math.exp(-a * T))
+    assert j["varrho_max"] == pytest.approx(x, rel=1e-6)
+    q = analyse(sc, reading=SYM).quantities
+    y = q["disturbance_sup"].upper + q["estimation_error_bound"].upper  # sup|dhat| bound
+    assert j["varrho_min"] == pytest.approx(y, rel=1e-6)
+    assert res.infeasibility.critical["eta"]["sup"] is None
+
+
 def test_max_eta_dob14_certifies_and_is_the_supremum():
     sc = preset("paper-dob14")
     res = design(sc, objective="max-eta", reading=SYM)
