@@ -72,7 +72,7 @@ class ConditionCheck:
 
     ``margin >= 0`` (``> 0`` for strict conditions) means the condition holds;
     ``[margin_lower, margin_upper]`` is a guaranteed enclosure of the exact
-    margin; ``normalized_margin = margin / max(|lhs|, |rhs|)``.
+    margin; ``normalized_margin = margin_lower / max(|lhs|, |rhs|)`` (pessimistic).
     """
 
     id: str
@@ -237,9 +237,10 @@ def _make_check(*, id: str, reference: str, statement: str, relation: str, lhs: 
     _, lv, _ = tb(lhs)
     _, rv, _ = tb(rhs)
     mlo, mv, mhi = tb(margin)
-    if math.isfinite(lv) and math.isfinite(rv) and math.isfinite(mv):
+    if math.isfinite(lv) and math.isfinite(rv) and math.isfinite(mlo):
+        # pessimistic: the lower end of the margin's enclosure, relative to the sides' size
         scale = max(abs(lv), abs(rv))
-        nm = mv / scale if scale > 0 else mv
+        nm = mlo / scale if scale > 0 else mlo
     else:
         nm = math.nan
     return ConditionCheck(id=id, reference=reference, statement=statement, relation=relation,
@@ -820,7 +821,7 @@ def _norm_margin(cx: _Ctx, s: _Spec, v: Any, e: Any) -> float:
     lhs, rhs, m = s.fn(cx, v, e)
     if not (m.is_finite() and lhs.is_finite() and rhs.is_finite()):
         return math.nan
-    mv = float(m.mid())
+    mv = float(m.lower())
     scale = max(abs(float(lhs.mid())), abs(float(rhs.mid())))
     return mv / scale if scale > 0 else mv
 
@@ -1347,6 +1348,7 @@ def _consistency_checks(sc: Scenario) -> list[ConditionCheck]:
     e = dv - dhat
     edot_true = ddot - dhat_dot
     edot_15 = ddot - ca.mtimes(l1, B2(xf[2], xp=ca)) * e
+    tol15 = tol * (1.0 + abs(L1)) ** 2  # round-off grows with the gain
     f15 = ca.Function("f15", [xf, u, dv, z1, ddot], [edot_true - edot_15, ca.mtimes(l1, B2(xf[2], xp=ca))])
     w15 = 0.0
     gain_dev = 0.0
@@ -1357,8 +1359,8 @@ def _consistency_checks(sc: Scenario) -> list[ConditionCheck]:
     out.append(_make_check(
         id="consistency.eq15", reference="(14)-(17)",
         statement="(15) follows from (14), (16) along (3) (AD), and l1 B2 = L1 for every xi",
-        relation="max residual <= 1e-12", lhs=max(w15, gain_dev), rhs=tol,
-        margin=tol - max(w15, gain_dev), strict=False, source="paper",
+        relation="max residual <= 1e-12 (1 + L1)^2", lhs=max(w15, gain_dev), rhs=tol15,
+        margin=tol15 - max(w15, gain_dev), strict=False, source="paper",
         note=f"residual {w15:.1e}; |l1 B2 - L1| {gain_dev:.1e}"))
 
     # (20) from (19): d/dt dhat = z2' + l2 xi' ; e_d' = W d - dhat'.
@@ -1397,12 +1399,15 @@ def _consistency_checks(sc: Scenario) -> list[ConditionCheck]:
         w20 = max(w20, float(ca.norm_inf(r20)))
         w22 = max(w22, float(ca.norm_inf(r22)))
     worst = max(w20, w22)
+    # round-off of the AD residual scales with the gain and the frequencies
+    tol20 = tol * (1.0 + float(np.max(np.abs(Lg)))) ** 2 * (1.0 + max(freqs))
     out.append(_make_check(
         id="consistency.eq20", reference="(18)-(22)",
         statement="(20) and (22) follow from (19), (21) along (3) with d_v = C d (AD)"
                   + ("" if sc.observer.kind == "dob19" else " (checked on a generic 1-frequency "
                      "exosystem: this design uses DOB (14))"),
-        relation="max residual <= 1e-12", lhs=worst, rhs=tol, margin=tol - worst, strict=False,
+        relation="max residual <= 1e-12 (1 + |L|)^2 (1 + max c)", lhs=worst, rhs=tol20,
+        margin=tol20 - worst, strict=False,
         source="paper", note=f"residual (20): {w20:.1e}; (22): {w22:.1e}"))
 
     # matched disturbance
