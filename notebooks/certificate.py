@@ -139,7 +139,8 @@ for name, certs in CERTS.items():
 # every condition that the paper *states* holds; dark shading: every condition, including
 # the proof obligations and Remark 2.  The dashed line is the
 # paper's `eps`; the paper prints no `varrho`, so its choice is a line, not a point.  The
-# star is the certificate's witness (largest smallest normalized margin, `eps` free).
+# star is the certificate's witness (largest smallest normalized margin, `eps` free; in
+# quick mode at the scenario's `eps`).
 # Conditions that do not depend on (`varrho`, `eps`) and fail exclude the whole plane; they
 # are named in each panel's title.
 
@@ -274,8 +275,9 @@ for name, sc in SCENARIOS.items():
                              constrained_layout=True)
     REGION[name] = {}
     for ax, rd in zip(np.atleast_1d(axes), READINGS, strict=True):
-        w = certify(sc.replace({"design": {}}), reading=rd).analysis
         fixed = CERTS[name][rlabel(rd)].analysis
+        # the witness with eps free too (quick mode: the witness at the scenario's eps)
+        w = fixed if QUICK else certify(sc.replace({"design": {}}), reading=rd).analysis
         v_hi = max([b for _, b in fixed.feasible_varrho_paper] + [fixed.varrho])
         REGION[name][rlabel(rd)] = region(sc, rd, ax, (w.varrho, w.eps), sc.eps, v_hi, fixed)
     fig.suptitle(f"{name}: admissible (varrho, eps) region under each reading")

@@ -85,7 +85,7 @@ if LAYER_OK:
                        f"`e' = d_v' - L1 e`, with transient peak 1 for every `L1`; the trade-off "
                        f"is the static error `sup|d_v'|/L1` against the gain (see the eta map)."))
             continue
-        scales = np.geomspace(0.125, 8.0, 9 if QUICK else 25)
+        scales = np.geomspace(0.125, 8.0, 5 if QUICK else 25)
         PEAKS[name] = peak_map(sc, scales=scales)
 
 # %% tags=["remove-input"]
@@ -146,7 +146,7 @@ if LAYER_OK:
         for ax, rd in zip(axes[0], ETA_READINGS, strict=True):
             kw = {"peaks": PEAKS[name]} if name in PEAKS else {}
             if sc.observer.kind == "dob14":
-                kw["L1s"] = float(sc.observer.L1) * np.geomspace(1 / 32, 8, 9 if QUICK else 21)
+                kw["L1s"] = float(sc.observer.L1) * np.geomspace(1 / 32, 8, 5 if QUICK else 21)
             em = eta_map(sc, reading=rd, **kw)
             ETA[name][rl(rd)] = em
             plot_eta_map(em, ax=ax)

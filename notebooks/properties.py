@@ -86,7 +86,7 @@ if LAYER_OK:
 # start from certified designs; the paper's own design is *not* certified, see the
 # certificate report, so a failure here refutes the claim for that design, not the
 # theorem).  Normalized margin below zero: the claim fails on that scenario.  Quick mode
-# shortens every run to at most 1 s.
+# shortens every run to at most 1 s and uses the first scenario only.
 
 # %% tags=["remove-input"]
 EVAL = []
@@ -94,7 +94,7 @@ if LAYER_OK:
     from drmpc_verify.falsify import evaluate_claim
 
     cap = 1.0 if QUICK else math.inf
-    for name, sc in SCENARIOS.items():
+    for name, sc in list(SCENARIOS.items())[: 1 if QUICK else None]:
         for c in CLAIMS.values():
             if sc.observer.kind not in c.observers or (
                     c.disturbance_models and sc.disturbance.model not in c.disturbance_models):
