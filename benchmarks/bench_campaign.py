@@ -118,7 +118,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {len(bad)} serial runs failed, e.g. {bad[0]['error']['message'][:200]}")
     per = [r["timing"]["task_wall_s"] for r in serial]
     print(f"serial:   {t_serial:8.2f} s  ({statistics.median(per):.3f} s median per run; "
-          f"first run {per[0]:.3f} s incl. the OCP build)")
+          f"first run {per[0]:.3f} s incl. the OCP build; CPU share "
+          f"{sum(r['timing']['task_cpu_s'] for r in serial) / sum(per):.2f})")
 
     # parallel: the engine, into a temporary folder
     with tempfile.TemporaryDirectory(prefix="bench-campaign-") as d:
@@ -149,6 +150,22 @@ def main(argv: list[str] | None = None) -> int:
                 sub = [f"{k}.{j}" for k in keys if isinstance(ca[k], dict)
                        for j in ca[k] if ca[k][j] != (cb.get(k) or {}).get(j)]
                 print(f"  differs: task {a['task_id']}: {sub or keys}")
+    cpu_s = sum(r["timing"]["task_cpu_s"] for r in serial)
+    cpu_p = sum(r["timing"]["task_cpu_s"] for r in recs)
+    wall_p = sum(r["timing"]["task_wall_s"] for r in recs)
+    print(f"  CPU seconds per run: serial {cpu_s / len(serial):.3f}, in the workers "
+          f"{cpu_p / len(recs):.3f}; workers' CPU share while running a task "
+          f"{cpu_p / wall_p:.2f} (1.00 = a core to itself; less = contention)")
+    # what idle cores would give: CPU seconds are what contention does not inflate; the
+    # fixed costs (start-up, tail, outputs) enter at their measured, contended wall time
+    per_worker: dict[int, float] = {}
+    for r in recs:
+        per_worker[r["timing"]["worker_pid"]] = (per_worker.get(r["timing"]["worker_pid"], 0.0)
+                                                 + r["timing"]["task_cpu_s"])
+    fixed = (first - t0) + (t0 + t_par - last) + g / max(1, len(per_worker))
+    proj = cpu_s / (max(per_worker.values()) + fixed)
+    print(f"  idle-core projection from CPU times (fixed costs at their contended wall time): "
+          f"{proj:.2f}x")
     print(f"  load average after the parallel run: {_load()}")
 
     # the engine alone: marginal wall time per no-op task

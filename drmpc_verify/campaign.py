@@ -126,6 +126,7 @@ import math
 import os
 import re
 import sys
+import threading
 import time
 import tomllib
 import traceback
@@ -844,6 +845,7 @@ def run_task(payload: Mapping[str, Any]) -> dict[str, Any]:
     ``payload`` is the plain dict the engine sends to a worker (:func:`_payload`).
     """
     t0 = time.perf_counter()
+    c0 = time.process_time()
     timing: dict[str, Any] = {"worker_pid": os.getpid(), "started_at": time.time(),
                               "omp_num_threads": os.environ.get("OMP_NUM_THREADS")}
     try:
@@ -867,6 +869,7 @@ def run_task(payload: Mapping[str, Any]) -> dict[str, Any]:
                                 f"'worst_margin', got {m!r}")
             m.setdefault("worst_margin", None)
         timing["task_wall_s"] = time.perf_counter() - t0
+        timing["task_cpu_s"] = time.process_time() - c0
         timing["finished_at"] = time.time()
         rec = {"schema": RECORD_SCHEMA, "task_id": payload["task_id"],
                "params": payload["params"], "seed": payload["seed"], "derived": payload["derived"],
@@ -877,6 +880,7 @@ def run_task(payload: Mapping[str, Any]) -> dict[str, Any]:
         return rec
     except Exception as exc:  # noqa: BLE001 - a task that raises is a failed record
         timing["task_wall_s"] = time.perf_counter() - t0
+        timing["task_cpu_s"] = time.process_time() - c0
         timing["finished_at"] = time.time()
         tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
         return _error_record(payload, {"type": type(exc).__name__, "message": str(exc),
@@ -1217,6 +1221,8 @@ def run_campaign(campaign: Campaign, directory: str | Path, *, executor: str = "
                                          {"controller": t.controller})[1])]
         prog = _Progress(campaign.name, len(tasks), len(existing), progress, stream)
         counts = {"ran": 0, "failed": 0, "fails": 0}
+        n = workers or default_workers()
+        prefetch: list[Any] = []
 
         def on_record(rec: dict[str, Any]) -> None:
             atomic_write_text(tdir / f"{rec['task_id']}.json",
@@ -1225,10 +1231,14 @@ def run_campaign(campaign: Campaign, directory: str | Path, *, executor: str = "
             counts["failed"] += rec["status"] != "ok"
             counts["fails"] += rec.get("verdict") == "fails"
             prog.update(rec)
+            if not prefetch and len(todo) - counts["ran"] < n:
+                # a worker is idle from now on: load the output libraries meanwhile
+                th = threading.Thread(target=_import_output_libraries, daemon=True)
+                th.start()
+                prefetch.append(th)
 
         try:
             if todo:
-                n = workers or default_workers()
                 if executor == "local":
                     _run_local(todo, n, on_record)
                 elif executor == "dask":
@@ -1242,6 +1252,12 @@ def run_campaign(campaign: Campaign, directory: str | Path, *, executor: str = "
     return CampaignRun(directory=d, total=len(tasks), reused=len(existing), ran=counts["ran"],
                        failed=counts["failed"], failing_monitor=counts["fails"],
                        wall_s=time.monotonic() - t_start, results=results)
+
+
+def _import_output_libraries() -> None:
+    with contextlib.suppress(Exception):
+        import pyarrow.csv  # noqa: F401
+        import pyarrow.parquet  # noqa: F401
 
 
 def _write_manifest(c: Campaign, tasks: Sequence[TaskSpec], d: Path) -> None:
