@@ -46,7 +46,9 @@ def _run_report(args: argparse.Namespace) -> int:
     from .report import build_reports
 
     if args.scenario:
-        source = args.scenario
+        from pathlib import Path
+
+        source = Path(args.scenario)
     elif args.preset:
         from .scenario import preset
 

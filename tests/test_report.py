@@ -164,6 +164,14 @@ def test_parameters_are_injected(tmp_path):
     html = r.html.read_text(encoding="utf-8")
     assert "Computed section" in html and "QUICK = True" in html
     assert IMG.search(html)
+    from drmpc_verify.scenario import preset
+
+    f = tmp_path / "mine.toml"
+    preset("paper-dob14").replace({"name": "mine"}).write_toml(f)
+    assert main(["report", "--scenario", str(f), "--notebooks-dir", str(nbd), "--out",
+                 str(tmp_path / "out3"), "-q"]) == 0
+    data = json.loads((tmp_path / "out3" / "index.json").read_text(encoding="utf-8"))
+    assert data["reports"][0]["summary"]["names"] == ["mine"]
     b2 = build_reports(None, out_dir=tmp_path / "out", notebooks_dir=nbd, duration=5.0)
     assert b2.report("tiny").summary["names"] == ["paper-dob14", "paper-dob19"]
     assert b2.report("tiny").summary["duration"] == 5.0
