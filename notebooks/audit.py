@@ -292,7 +292,9 @@ plt.show()
 #
 # Each condition of the certificate that depends on the reading (through `varrho`, `eps`,
 # `r` or `lambda_r`), evaluated at the paper's `eps` and the certificate's `varrho` for that
-# reading; the reading-independent ones are in sections A and C.  An `inconclusive` reading
+# reading (its witness), with the condition's own set of admissible `varrho`; whether one
+# `varrho` satisfies all of them together is in section A.  The reading-independent
+# conditions are in sections A and C.  An `inconclusive` reading
 # means that the toolkit's sufficient condition could not be proved there.  A condition that
 # holds under every reading is *reproduced*, one that fails under every reading *refuted*,
 # otherwise *ambiguous* (the verdict per reading is given).
@@ -311,7 +313,11 @@ for name in PAPER:
         for r_name, c in CERTS[name].items():
             x = c.analysis.condition(cond.id)
             per[r_name] = MAP[x.verdict]
-            ev.append(f"{r_name}: {x.lhs:.6g} vs {x.rhs:.6g}, margin {x.margin:.3g} ({x.verdict})")
+            own = c.analysis.varrho_sets.get(cond.id)
+            own_s = ("" if own is None else "; its own ϱ set " + (" ∪ ".join(
+                f"[{lo:.5g}, {hi:.5g}]" for lo, hi in own) or "∅"))
+            ev.append(f"{r_name}: {x.lhs:.6g} vs {x.rhs:.6g} at ϱ = {c.analysis.varrho:.6g}, "
+                      f"margin {x.margin:.3g} ({x.verdict}{own_s})")
         vals = set(per.values())
         if vals == {"inconclusive"}:
             v, rd_ = "not checkable", None
@@ -319,10 +325,8 @@ for name in PAPER:
             v, rd_ = vals.pop(), None
         else:
             v, rd_ = "ambiguous", per
-        varrhos = sorted({round(c.analysis.varrho, 6) for c in CERTS[name].values()})
         claim(S, f"`{name}`: {cond.statement} [`{cond.id}`, source: {cond.source}]",
-              cond.reference,
-              "; ".join(ev) + f" (at ε = {first.eps}, ϱ ∈ {varrhos})", v, rd_)
+              cond.reference, "; ".join(ev) + f" (ε = {first.eps})", v, rd_)
 
 # %% [markdown]
 # ## C. Internal consistency of the equations and of the proof steps
