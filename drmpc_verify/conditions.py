@@ -761,10 +761,10 @@ def _spec_remark2(cx, v, e):
         # dhat = -varrho; at t0, dhat(t0) = 0 (Algorithm 1), so the guarantee fails for varrho > 0.
         return v, arb(0), -v
     # symmetric: |v* - dhat|/a + |w|/b <= 1 - (varrho - |dhat|)/a, so |dhat| <= varrho suffices.
-    # Enclosure of sup|dhat|: [0, upper bound]; margin enclosure [varrho - ub, varrho].
+    # sup|dhat| is only known to lie in [0, ub]: lhs reports ub, the margin enclosure is
+    # [varrho - ub, varrho] (holds if varrho >= ub, inconclusive otherwise).
     ub = cx.dhat_sup
-    lhs = arb(0).union(ub)
-    return lhs, v, v - lhs
+    return ub, v, v - arb(0).union(ub)
 
 
 def _specs(cx: _Ctx) -> list[_Spec]:

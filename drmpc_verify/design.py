@@ -389,9 +389,9 @@ class _Pb:
                 ok &= lev("remark2") <= 0
             elif self.has_dhat():
                 ub = self.dhat(prm)
-                # the certificate's normalized margin uses the midpoint ub/2 of the enclosure
-                # [0, ub] of sup|dhat|; its verdict needs varrho >= ub.
-                vlo = np.maximum(vlo, np.maximum(rho * ub / 2.0, np.minimum(rho, 1.0) * ub))
+                # the certificate's (pessimistic) normalized margin is (varrho - ub)/max(ub, varrho)
+                # with ub the upper bound of sup|dhat|; its verdict needs varrho >= ub.
+                vlo = np.maximum(vlo, rho * ub)
         if on("lemma2.lipschitz"):
             rho, pos, rho_s = rr("lemma2.lipschitz")
             if self.tight == "symmetric":
@@ -544,7 +544,7 @@ class _Pb:
             put("remark2", v, 0.0, -v, False)
         elif self.has_dhat():
             ub = float(self.dhat(prm))
-            out["remark2"] = (float(_nm(ub / 2.0, v, v - ub / 2.0)), v - ub >= 0)
+            put("remark2", ub, v, v - ub, False)
         if self.S is not None:
             put("assumption1", self.S, eta, eta - self.S, False)
         if self.kind == "dob19":
