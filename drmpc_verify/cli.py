@@ -118,7 +118,7 @@ def _run_certify(args: argparse.Namespace) -> int:
         else:
             out = [f"{'preset':<12} {'reading':<17} {'verdict':<13} {'holds':>5} {'fails':>5} "
                    f"{'incon':>5}  varrho        not holding"]
-            for name, rd, v, cnt, w, feas, bad in rows:
+            for name, rd, v, cnt, w, _feas, bad in rows:
                 out.append(f"{name:<12} {rd:<17} {v:<13} {cnt['holds']:>5} {cnt['fails']:>5} "
                            f"{cnt['inconclusive']:>5}  {w:<12.6g}  {', '.join(bad) or '-'}")
             out.append("(details: drmpc-verify certify --preset NAME; the readings: "
@@ -187,10 +187,6 @@ def build_parser() -> argparse.ArgumentParser:
             raise
         getattr(m, fn)(sub)
     return p
-
-
-class _Parser(argparse.ArgumentParser):
-    pass
 
 
 def main(argv: Sequence[str] | None = None) -> int:

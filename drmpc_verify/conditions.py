@@ -289,7 +289,7 @@ def _build_ctx(sc: Scenario, reading: Reading) -> _Ctx:
             upper=ed.upper, reference="Proposition 1, (15)", note=D_note)
         # |d_v(t0)|, t0 = 0: sum A sin(phi) in arb
         acc = arb(0)
-        for A, c, phi in terms:
+        for A, _c, phi in terms:
             acc += arb(A) * arb(phi).sin()
         dv0 = abs(acc)
     elif dist.model == "constant":
@@ -1393,7 +1393,7 @@ def _consistency_checks(sc: Scenario) -> list[ConditionCheck]:
     edot_22 = ca.mtimes(W - ca.mtimes(Lc, Cm), ed)
     f20 = ca.Function("f20", [xf, u, z2, d], [edot_true2 - edot_20, edot_true2 - edot_22])
     w20 = w22 = 0.0
-    for k in range(40):
+    for _ in range(40):
         z = rng.uniform(-1, 1, 5 + 2 * n)
         r20, r22 = f20(z[0:3], z[3:5], z[5:5 + n], z[5 + n:5 + 2 * n])
         w20 = max(w20, float(ca.norm_inf(r20)))

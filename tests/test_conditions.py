@@ -41,8 +41,8 @@ def mp_margins(sc, varrho, eps, reading):
         }
         if r > 0:
             out["lemma4"] = min(k1, k2) * d - mpmath.log(r / e)
-        for i, (p, q, k) in enumerate(zip(sc.weights.P, sc.weights.Q, (sc.terminal.k1,
-                                                                        sc.terminal.k2)), 1):
+        for i, (p, q, k) in enumerate(zip(sc.weights.P, sc.weights.Q, (sc.terminal.k1, sc.terminal.k2),
+                                               strict=True), 1):
             P, Q, K = f(p), f(q), f(k)
             out[f"lemma1.pq{i}"] = f(1) / 4 - P * Q
             if 1 - 4 * P * Q > 0:
