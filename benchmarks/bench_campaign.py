@@ -153,9 +153,16 @@ def main(argv: list[str] | None = None) -> int:
     cpu_s = sum(r["timing"]["task_cpu_s"] for r in serial)
     cpu_p = sum(r["timing"]["task_cpu_s"] for r in recs)
     wall_p = sum(r["timing"]["task_wall_s"] for r in recs)
+    firsts = {}
+    for r in sorted(recs, key=lambda r: r["timing"]["started_at"]):
+        firsts.setdefault(r["timing"]["worker_pid"], r["task_id"])
+    steady_p = [r["timing"]["task_cpu_s"] for r in recs if r["task_id"] not in firsts.values()]
+    steady_s = [r["timing"]["task_cpu_s"] for r in serial[1:]]
     print(f"  CPU seconds per run: serial {cpu_s / len(serial):.3f}, in the workers "
-          f"{cpu_p / len(recs):.3f}; workers' CPU share while running a task "
-          f"{cpu_p / wall_p:.2f} (1.00 = a core to itself; less = contention)")
+          f"{cpu_p / len(recs):.3f}; without each process's first run (the OCP build): median "
+          f"serial {statistics.median(steady_s):.3f}, workers {statistics.median(steady_p):.3f}")
+    print(f"  workers' CPU share while running a task {cpu_p / wall_p:.2f} "
+          f"(1.00 = a core to itself; less = contention)")
     # what idle cores would give: CPU seconds are what contention does not inflate; the
     # fixed costs (start-up, tail, outputs) enter at their measured, contended wall time
     per_worker: dict[int, float] = {}

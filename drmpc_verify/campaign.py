@@ -968,7 +968,7 @@ def _local_rounds(ctx: Any, queue: deque[dict[str, Any]], suspects: deque[dict[s
                     on_record(rec)
         except BrokenProcessPool:
             for f, p in inflight.items():
-                if f.done() and f.exception() is None:
+                if f.done() and not f.cancelled() and f.exception() is None:
                     on_record(f.result())
                 else:
                     suspects.append(p)
