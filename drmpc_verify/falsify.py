@@ -651,8 +651,13 @@ _CLAIM_LIST: list[Claim] = [
        statement="Delta V <= rhs of (49) with q = max(Q) (the other reading of q)",
        monitors=("value.eq49",), q_reading="max"),
     _C(name="value-proof-steps", kind="proof", reference="(43)-(47)",
-       statement="V(t_{k+1}) <= J(candidate), Delta V_1 <= (45), Delta V_2 <= (47)",
+       statement="V(t_{k+1}) <= J(candidate), Delta V_1 <= (45), Delta V_2 <= (47) (with the "
+                 "measured int |e_dv|, as printed)",
        monitors=("value.eq43", "value.eq45", "value.eq47")),
+    _C(name="value-proof-steps-held", kind="proof", reference="(43)-(47) with (30) as applied",
+       statement="V(t_{k+1}) <= J(candidate), Delta V_1 <= (45), Delta V_2 <= (47) with "
+                 "int |d_v - dhat_v(t_k)| in place of int |e_dv|",
+       monitors=("value.eq43", "value.eq45_zoh", "value.eq47_zoh")),
     _C(name="lemma3-34", kind="proof", reference="Lemma 3, (34)",
        statement="||xi_f(t_{k+1}) - xi*(t_{k+1}|t_k)|| <= e^{a delta} int |e_dv|",
        monitors=("lemma3.eq34",)),

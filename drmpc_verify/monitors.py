@@ -20,7 +20,7 @@ solver happened to succeed:
     measured ``int |e_dv|`` over the step), the terminal deviation (35) with the
     measured ``I_e`` and as printed (``varrho delta`` in place of ``I_e``), the
     bound (36) ``<= r``, and Lemma 4's one-step contraction (41).
-``lemma3.eq34_zoh``, ``lemma3.eq35_zoh``, ``value.eq49_zoh``
+``lemma3.eq34_zoh``, ``lemma3.eq35_zoh``, ``value.eq45_zoh``, ``value.eq47_zoh``, ``value.eq49_zoh``
     The same bounds with ``I_zoh = int |d_v(tau) - dhat_v(t_k)|`` in place of
     ``I_e``: under (30) the compensation ``dhat_v(t_k)`` is *held* over the step,
     so the plant's mismatch is ``d_v(tau) - dhat_v(t_k)``, not
@@ -60,10 +60,14 @@ Readings and tolerances
   inputs.  The monitors recompute the exact (10) for each recorded optimum
   (closed-form rollout of the piecewise-constant inputs, Gauss-Legendre on each
   interval); ``|V_k - J_exact_k|`` is the quadrature error at step ``k`` and the
-  tolerance of every monitor that compares values of ``V`` (``value.*``) is
-  ``quad_err_k + quad_err_{k+1} + value_atol + value_rtol |V_k|`` (solver
-  tolerance on top of the quadrature error).  The recorded value series and the
-  exact one are both in ``MonitorReport.series``.
+  tolerance of ``value.eq49`` is ``quad_err_k + zoh_gap_k + value_atol +
+  value_rtol |V_k|``, where ``zoh_gap_k = max(0, J_OCP(ZOH form of (31)) -
+  J((31)))``: (49) is derived for the continuous-time candidate, while the OCP
+  optimises over piecewise-constant inputs with a quadrature of (10), so its
+  guarantee is ``V(t_{k+1}) <= J_OCP(ZOH form of (31))`` (``value.eq43``, which
+  compares like with like: :func:`cost_quadrature` replicates the OCP's rule,
+  read from the result's metadata).  The recorded value series, the exact one
+  and the gaps are in ``MonitorReport.series``.
 * Rollouts of piecewise-constant inputs on the nominal model (7) are exact
   (closed form); the continuous feedback (13) is integrated by classical RK4
   with ``substeps`` steps per ``delta`` (error far below the tolerances).
@@ -105,6 +109,7 @@ __all__ = [
     "rollout_terminal",
     "stage_cost_exact",
     "cost_exact",
+    "cost_quadrature",
     "candidate_31",
     "bound_34",
     "bound_49",
@@ -493,6 +498,40 @@ def cost_exact(sc: Scenario, xi_start: Any, u_seq: Any, t_start: float) -> float
     xs = rollout_zoh(xi_start, u, sc.horizon.delta, sc.robot.rho)
     pT, _ = _err(xs[-1], _ref(sc, t_start + sc.horizon.delta * u.shape[0]))
     return float(st[0].sum() + 0.5 * float(pT[0] @ pT[0]))
+
+
+def cost_quadrature(sc: Scenario, xi_start: Any, u_seq: Any, t_start: float, *,
+                    quadrature: str = "simpson", substeps: int = 2) -> float:
+    """Value of (10) as the OCP computes it: composite quadrature of the running cost.
+
+    Replicates the transcription documented in :mod:`drmpc_verify.mpc.transcription`
+    (exact flow of (7), composite Simpson or trapezoid rule on ``substeps`` equal
+    sub-intervals of each piece, terminal weight ``1/2 ||p(t + T)||^2``), so that the
+    cost of an input sequence that the OCP did not evaluate (the ZOH form of the
+    candidate (31)) can be compared with its ``V = J*``.
+    """
+    delta, rho, vr = sc.horizon.delta, sc.robot.rho, sc.reference.vr
+    Q = np.asarray(sc.weights.Q, dtype=float)
+    P = np.asarray(sc.weights.P, dtype=float)
+    u = np.asarray(u_seq, dtype=float).reshape(-1, 2)
+    n = u.shape[0]
+    M = int(substeps)
+    h = delta / M
+    if quadrature == "trapezoid":
+        w = np.array([h / 2] + [h] * (M - 1) + [h / 2])
+    else:
+        w = np.array([h / 3 * (1 if i in (0, M) else (4 if i % 2 else 2)) for i in range(M + 1)])
+    xs = rollout_zoh(xi_start, u, delta, rho)
+    s_ = h * np.arange(M + 1)
+    xin = _zoh_state(xs[:-1, None, :], u[:, 0:1], u[:, 1:2], s_[None, :], rho)
+    tn = t_start + delta * np.arange(n)[:, None] + s_[None, :]
+    p, th = _err(xin.reshape(-1, 3), _ref(sc, tn.reshape(-1)))
+    vv = np.repeat(u[:, 0], M + 1)
+    ww = np.repeat(u[:, 1], M + 1)
+    urf = np.stack([-vv + vr * np.cos(th), -rho * ww + vr * np.sin(th)], axis=1)
+    L = ((p * p) @ Q + (urf * urf) @ P).reshape(n, M + 1)
+    pT, _ = _err(xs[-1], _ref(sc, t_start + delta * n))
+    return float((L * w[None, :]).sum() + 0.5 * float(pT[0] @ pT[0]))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -924,6 +963,7 @@ def monitor(result: Any, *, scenario: Scenario, varrho: float | None = None,
 
     run = run_data_from_result(result)
     sc = scenario
+    quad_opts = _quadrature_of(result)
     if varrho is None:
         varrho = run.varrho
     if eps is None:
@@ -960,7 +1000,7 @@ def monitor(result: Any, *, scenario: Scenario, varrho: float | None = None,
 
     # --- candidates (31) at t_{k+1}, from the optimum at t_k
     c26, c27, c28 = nan.copy(), nan.copy(), nan.copy()
-    p_kT, p_end_c, J_cand = nan.copy(), nan.copy(), nan.copy()
+    p_kT, p_end_c, J_cand, J_zoh_q = nan.copy(), nan.copy(), nan.copy(), nan.copy()
     dv1, dv2 = nan.copy(), nan.copy()
     ocp_J, ocp_m = nan.copy(), {"26": nan.copy(), "27": nan.copy(), "28": nan.copy()}
     for k in range(K):
@@ -972,6 +1012,7 @@ def monitor(result: Any, *, scenario: Scenario, varrho: float | None = None,
         p_kT[k] = cand.p_at_kT
         p_end_c[k] = cand.p_norm[-1]
         J_cand[k] = cand.cost
+        J_zoh_q[k] = cost_quadrature(sc, run.xi[k + 1], cand.u_zoh, float(tn[k]), **quad_opts)
         # Delta V_1 and Delta V_2 of (43), exactly.  Delta V_1 as printed integrates the
         # ||.||_Q^2 part only; the input part of the tail adds the (tiny) difference of
         # ||u_rf||_P^2 through theta_rf, so that Delta V_1 + Delta V_2 + Delta V_3 is
@@ -1005,8 +1046,11 @@ def monitor(result: Any, *, scenario: Scenario, varrho: float | None = None,
     # --- value function
     Vn = np.append(run.V[1:], np.nan)  # V(t_{k+1})
     dV = Vn - run.V
-    qn = np.append(quad_err[1:], np.nan)
-    tolV = quad_err + qn + value_atol + value_rtol * np.abs(run.V)
+    # (49) is derived for the continuous-time candidate (31); the OCP optimises over
+    # piecewise-constant inputs with a quadrature of (10).  Its best guarantee is
+    # V(t_{k+1}) <= J_OCP(ZOH form of (31)), which exceeds J((31)) by the discretisation gap.
+    zoh_gap = np.fmax(J_zoh_q - J_cand, 0.0)
+    tol49 = zoh_gap + quad_err + value_atol + value_rtol * np.abs(run.V)
     rhs49 = bound_49(I_e, stage_q0, a=a, T=T, delta=delta, eps=eps, r=r, q2=q2)
     rhs49_zoh = bound_49(I_zoh, stage_q0, a=a, T=T, delta=delta, eps=eps, r=r, q2=q2)
 
@@ -1073,16 +1117,20 @@ def monitor(result: Any, *, scenario: Scenario, varrho: float | None = None,
     add(MonitorTrace.build(
         name="value.eq49", reference="Theorem 2, (49)", kind="theorem",
         statement=f"V(t_{{k+1}}) - V(t_k) <= rhs of (49) with the measured int |e_dv| "
-                  f"(q reading: {q_reading})", t=tn, lhs=dV, rhs=rhs49, tol=tolV,
-        note="tolerance = quadrature error of V at t_k and t_{k+1} + value_atol + value_rtol |V|"))
+                  f"(q reading: {q_reading})", t=tn, lhs=dV, rhs=rhs49, tol=tol49,
+        note="tolerance = discretisation gap of the candidate, max(0, J_OCP(ZOH form of (31)) "
+             "- J((31))), + quadrature error of V(t_k) + value_atol + value_rtol |V|"))
     add(MonitorTrace.build(
         name="value.eq49_zoh", reference="(49) with (30) as applied", kind="proof",
         statement="V(t_{k+1}) - V(t_k) <= rhs of (49) with int |d_v - dhat_v(t_k)| in place of "
-                  "int |e_dv|", t=tn, lhs=dV, rhs=rhs49_zoh, tol=tolV))
+                  "int |e_dv|", t=tn, lhs=dV, rhs=rhs49_zoh, tol=tol49))
     add(MonitorTrace.build(
         name="value.eq43", reference="(43)", kind="proof",
-        statement="V(t_{k+1}) <= J(candidate (31)) (exact (10)): the optimum is at least as good "
-                  "as the candidate", t=tn, lhs=Vn, rhs=J_cand, tol=tolV))
+        statement="V(t_{k+1}) <= J(candidate (31)): the optimum is at least as good as the "
+                  "candidate (the candidate in its ZOH form, costed by the OCP's own quadrature)",
+        t=tn, lhs=Vn, rhs=J_zoh_q, tol=value_atol + value_rtol * np.abs(Vn),
+        note="the OCP optimises over piecewise-constant inputs, so the comparison is with the "
+             "ZOH form of (31) ((13) evaluated at t_k + T and held) in the OCP's discretisation"))
     add(MonitorTrace.build(
         name="value.eq45", reference="(44)-(45)", kind="proof",
         statement=f"Delta V_1 <= rhs of (45) (q reading: {q_reading})", t=tn, lhs=dv1,
@@ -1091,6 +1139,15 @@ def monitor(result: Any, *, scenario: Scenario, varrho: float | None = None,
         name="value.eq47", reference="(46)-(47), (12)", kind="proof",
         statement="Delta V_2 <= 1/2 e^{aT} (eps + r) int |e_dv|", t=tn, lhs=dv2,
         rhs=bound_47(I_e, a=a, T=T, eps=eps, r=r), tol=value_atol))
+    add(MonitorTrace.build(
+        name="value.eq45_zoh", reference="(44)-(45) with (30) as applied", kind="proof",
+        statement=f"Delta V_1 <= rhs of (45) with int |d_v - dhat_v(t_k)| (q reading: "
+                  f"{q_reading})", t=tn, lhs=dv1,
+        rhs=bound_45(I_zoh, a=a, T=T, delta=delta, r=r, q2=q2), tol=value_atol))
+    add(MonitorTrace.build(
+        name="value.eq47_zoh", reference="(46)-(47) with (30) as applied", kind="proof",
+        statement="Delta V_2 <= 1/2 e^{aT} (eps + r) int |d_v - dhat_v(t_k)|", t=tn, lhs=dv2,
+        rhs=bound_47(I_zoh, a=a, T=T, eps=eps, r=r), tol=value_atol))
     add(MonitorTrace.build(
         name="remark2.applied_in_U", reference="Remark 2, (2), (30)", kind="claim",
         statement="the applied input u* - [dhat_v, 0] lies in U: |v|/a + |w|/b <= 1",
@@ -1128,7 +1185,8 @@ def monitor(result: Any, *, scenario: Scenario, varrho: float | None = None,
     series = {"t": _ro(t), "p_norm": _ro(p_norm), "V": _ro(run.V), "V_exact": _ro(V_exact),
               "quad_err": _ro(quad_err), "I_e": _ro(I_e), "I_zoh": _ro(I_zoh),
               "rhs49": _ro(rhs49), "rhs49_zoh": _ro(rhs49_zoh),
-              "dV": _ro(dV), "J_candidate": _ro(J_cand), "index_applied": _ro(idx_applied),
+              "dV": _ro(dV), "J_candidate": _ro(J_cand), "J_candidate_zoh_ocp": _ro(J_zoh_q),
+              "zoh_gap": _ro(zoh_gap), "index_applied": _ro(idx_applied),
               "index_26": _ro(idx26), "max_edv": _ro(run.max_edv), "dhat": _ro(run.dhat)}
     settings = {"varrho": varrho, "eps": eps, "r": r, "q_reading": q_reading, "q2": q2,
                 "tightening": sc.reading.tightening, "lambda_r": sc.reading.lambda_r,
@@ -1179,6 +1237,16 @@ def _zoh_mismatch(sc: Scenario, t: np.ndarray, dhat: np.ndarray, delta: float,
 
 
 _OCP_KEYS = {"input": "26", "state": "27", "terminal": "28"}
+
+
+def _quadrature_of(result: Any) -> dict[str, Any]:
+    """The OCP's quadrature (rule, substeps) from a result's metadata; the defaults otherwise."""
+    md = _get(result, ("metadata",))
+    tr = {}
+    if isinstance(md, Mapping):
+        tr = (md.get("ocp") or {}).get("transcription") or {}
+    return {"quadrature": str(tr.get("quadrature", "simpson")),
+            "substeps": int(tr.get("substeps", 2))}
 
 
 def _ocp_margins(marg: Any) -> dict[str, float]:

@@ -287,8 +287,23 @@ def test_value_decrease_monitor_uses_quadrature_tolerance(fast_sc):
     rep = M.monitor(dataclasses.replace(run, V=V), scenario=fast_sc)
     np.testing.assert_allclose(rep.series["quad_err"], run.V * 1e-3, rtol=1e-9)
     tol = rep["value.eq49"].tol
-    np.testing.assert_allclose(tol[:-1], (run.V[:-1] + run.V[1:]) * 1e-3 + 1e-9
-                               + 1e-6 * V[:-1], rtol=1e-9)
+    gap = np.fmax(rep.series["J_candidate_zoh_ocp"] - rep.series["J_candidate"], 0.0)
+    np.testing.assert_allclose(tol, gap + run.V * 1e-3 + 1e-9 + 1e-6 * V, rtol=1e-9)
+    # the ZOH form of (31) costs at least as much as (31) with (13) applied continuously:
+    # (13) satisfies (12) exactly only in continuous time (small, non-negative gap)
+    assert np.all(rep.series["zoh_gap"] >= 0)
+
+
+def test_cost_quadrature_replicates_the_ocp_rule(fast_sc):
+    # Simpson with many substeps converges to the exact cost (10); trapezoid with 2 differs
+    rng = np.random.default_rng(5)
+    u = np.column_stack([rng.uniform(-0.05, 0.05, 10), rng.uniform(-1, 1, 10)])
+    xi0 = np.array([0.03, -0.02, 1.1])
+    exact = M.cost_exact(fast_sc, xi0, u, 0.2)
+    fine = M.cost_quadrature(fast_sc, xi0, u, 0.2, quadrature="simpson", substeps=64)
+    coarse = M.cost_quadrature(fast_sc, xi0, u, 0.2, quadrature="trapezoid", substeps=2)
+    assert fine == pytest.approx(exact, rel=1e-10)
+    assert abs(coarse - exact) > 1e3 * abs(fine - exact)
 
 
 def test_report_round_trip(tmp_path, fast_sc):
@@ -368,3 +383,30 @@ def test_stopped_run_counts_as_unsolved(fast_sc):
     tr = rep["ocp.solved"]
     assert tr.ever_failed and tr.first_failure_time == pytest.approx(0.3)
     assert not M.monitor(run, scenario=fast_sc)["ocp.solved"].ever_failed
+
+
+@pytest.mark.slow
+def test_monitors_on_a_closed_loop_run(tmp_path):
+    """On a real run: the replicated quadrature reproduces the OCP's V; the report round-trips."""
+    from drmpc_verify.sim import simulate
+
+    sc = SC.replace({"horizon.T": 2.0, "horizon.delta": 0.1, "simulation.duration": 1.0,
+                     "follower.pose0": [0.1, 0.0, SC.reference.pose0[2]]})
+    res = simulate(sc)
+    assert res.steps == 10 and bool(np.all(res.solver_success))
+    for k in range(res.steps):
+        Jq = M.cost_quadrature(sc, res.xi_f[k], res.pred_u[k], float(res.t[k]))
+        assert Jq == pytest.approx(float(res.V[k]), rel=1e-8)
+    rep = M.monitor(res, scenario=sc)
+    # V is a Simpson rule of (10): its error against the exact (10) is small but not zero
+    qe = rep.series["quad_err"]
+    assert np.all(qe < 1e-3 * np.abs(rep.series["V"])) and np.any(qe > 0)
+    for name in ("ocp.solved", "candidate.input_26", "candidate.state_27",
+                 "candidate.terminal_28", "remark2.applied_in_U"):
+        assert not rep[name].ever_failed, name
+    # the held-compensation integral agrees with the simulator's own (Simpson on RK4 stages)
+    np.testing.assert_allclose(rep.series["I_zoh"], res.int_abs_residual_dv, rtol=1e-4,
+                               atol=1e-12)
+    p = M.report_path_for(tmp_path / "run.npz")
+    rep.save(p)
+    assert M.load_report(p).summary() == rep.summary()

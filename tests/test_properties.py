@@ -57,7 +57,7 @@ RUNS = S.with_feasible_start(S.certified_scenarios(horizon_choices=S.SHORT_HORIZ
 LONG_CONSTANT = S.with_feasible_start(S.certified_scenarios(
     horizon_choices=S.SHORT_HORIZONS[:1], duration=10.0, disturbance_models=("constant",)))
 
-CLOSED_LOOP = 0.16  # 4 examples under ci (25), 80 under thorough (500)
+CLOSED_LOOP = 0.32  # 8 examples under ci (25), 160 under thorough (500), 4 under dev (10)
 ANALYTIC = 0.6
 
 
@@ -152,13 +152,26 @@ def test_value_decrease_49(sc):
     holds("value-decrease-49", sc)
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "the step (44)-(45) of the proof of (49) is false with int |e_dv| (it bounds the candidate's "
+    "deviation through (34), which the held compensation (30) breaks); (49) itself survives on "
+    "the slack of (48) (tests/counterexamples/value-proof-steps.*)"))
 @PROPERTY
 @scaled(CLOSED_LOOP)
+@example(counterexample("value-proof-steps"))
+@given(RUNS)
+def test_value_proof_steps_as_printed(sc):
+    holds("value-proof-steps", sc)
+
+
+@PROPERTY
+@scaled(CLOSED_LOOP)
+@example(counterexample("value-proof-steps"))
 @given(RUNS)
 def test_value_decrease_49_held_and_proof_steps(sc):
-    """(49) with int |d_v - dhat_v(t_k)|, and the steps (43), (45), (47) of its proof."""
+    """Narrowed: (49), (43), (45), (47) with int |d_v - dhat_v(t_k)| in place of int |e_dv|."""
     holds("value-decrease-49-held", sc)
-    holds("value-proof-steps", sc)
+    holds("value-proof-steps-held", sc)
 
 
 @PROPERTY
@@ -281,13 +294,16 @@ def test_dhat_within_varrho_for_dob14(sc):
 @PROPERTY
 @pytest.mark.parametrize("path", sorted(CX.glob("*.json")), ids=lambda p: p.stem)
 def test_counterexample_replays(path):
-    """Each stored counterexample still refutes its claim, with the recorded margin."""
+    """Each stored counterexample still refutes its claim, with (about) the recorded margin.
+
+    The margin is compared to 1 %: a change of the simulator's integrator (e.g. its number of
+    RK4 substeps) moves it slightly without changing the finding."""
     rec = json.loads(path.read_text())
     sc = load_scenario(path.with_suffix(".toml"))
     out = evaluate_claim(rec["property"], sc)
-    assert rec["found"] is True
+    assert rec["found"] is True and rec["property"] == path.stem
     assert out.failed
-    assert out.margin == pytest.approx(rec["margin"], rel=1e-6, abs=1e-12)
+    assert out.margin == pytest.approx(rec["margin"], rel=1e-2, abs=1e-12)
 
 
 # --------------------------------------------------------------------------- the falsify machinery
