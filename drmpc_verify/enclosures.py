@@ -39,15 +39,14 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
-import flint
 from flint import arb
 
+from .arbutil import down, precision, up
 from .errors import ScenarioError
 
 __all__ = ["SupEnclosure", "harmonic_sup"]
@@ -105,32 +104,7 @@ class SupEnclosure:
 # --------------------------------------------------------------------------- helpers
 
 
-@contextmanager
-def _precision(prec: int) -> Iterator[None]:
-    old = flint.ctx.prec
-    flint.ctx.prec = prec
-    try:
-        yield
-    finally:
-        flint.ctx.prec = old
-
-
-def _up(x: arb) -> float:
-    if not x.is_finite():
-        return _INF
-    v = float(x.upper())
-    if not arb(v) >= x:
-        v = math.nextafter(v, _INF)
-    return v
-
-
-def _down(x: arb) -> float:
-    if not x.is_finite():
-        return -_INF
-    v = float(x.lower())
-    if not arb(v) <= x:
-        v = math.nextafter(v, -_INF)
-    return v
+_precision, _up, _down = precision, up, down
 
 
 def _frac_gcd(a: Fraction, b: Fraction) -> Fraction:

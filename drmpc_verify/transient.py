@@ -76,15 +76,13 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
-import flint
 import numpy as np
 from flint import arb, arb_mat
 
+from .arbutil import down, precision, up
 from .errors import DrmpcError, ScenarioError
 
 __all__ = [
@@ -158,34 +156,7 @@ class TransientEnclosure:
 # --------------------------------------------------------------------------- helpers
 
 
-@contextmanager
-def _precision(prec: int) -> Iterator[None]:
-    old = flint.ctx.prec
-    flint.ctx.prec = prec
-    try:
-        yield
-    finally:
-        flint.ctx.prec = old
-
-
-def _up(x: arb) -> float:
-    """Float >= every point of the ball ``x`` (``inf`` if ``x`` is not finite)."""
-    if not x.is_finite():
-        return _INF
-    v = float(x.upper())
-    if not arb(v) >= x:
-        v = math.nextafter(v, _INF)
-    return v
-
-
-def _down(x: arb) -> float:
-    """Float <= every point of the ball ``x`` (``-inf`` if ``x`` is not finite)."""
-    if not x.is_finite():
-        return -_INF
-    v = float(x.lower())
-    if not arb(v) <= x:
-        v = math.nextafter(v, -_INF)
-    return v
+_precision, _up, _down = precision, up, down
 
 
 def _fmul(x: float, y: float) -> float:
