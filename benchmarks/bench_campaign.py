@@ -125,9 +125,11 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="bench-campaign-") as d:
         t0 = time.time()
         p0 = time.perf_counter()
+        c0 = time.process_time()
         run = run_campaign(c, Path(d) / "out", executor=args.executor, workers=args.workers,
                            progress=False)
         t_par = time.perf_counter() - p0
+        parent_cpu = time.process_time() - c0
         recs = list(run.results.records)
     g, first, last = gaps(recs)
     ratio = t_serial / t_par
@@ -162,7 +164,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{cpu_p / len(recs):.3f}; without each process's first run (the OCP build): median "
           f"serial {statistics.median(steady_s):.3f}, workers {statistics.median(steady_p):.3f}")
     print(f"  workers' CPU share while running a task {cpu_p / wall_p:.2f} "
-          f"(1.00 = a core to itself; less = contention)")
+          f"(1.00 = a core to itself; less = contention); the campaign process used "
+          f"{parent_cpu:.2f} CPU s (dispatch, records, outputs)")
     # what idle cores would give: CPU seconds are what contention does not inflate; the
     # fixed costs (start-up, tail, outputs) enter at their measured, contended wall time
     per_worker: dict[int, float] = {}

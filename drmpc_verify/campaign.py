@@ -126,7 +126,6 @@ import math
 import os
 import re
 import sys
-import threading
 import time
 import tomllib
 import traceback
@@ -977,7 +976,9 @@ def _local_rounds(ctx: Any, queue: deque[dict[str, Any]], suspects: deque[dict[s
         except BaseException:
             _kill_pool(pool)
             raise
-        pool.shutdown(wait=True)
+        # every result is in: the idle workers exit on their own (the pool's thread joins
+        # them) while the caller writes the outputs
+        pool.shutdown(wait=False)
 
 
 def _kill_pool(pool: Any) -> None:
@@ -1222,7 +1223,6 @@ def run_campaign(campaign: Campaign, directory: str | Path, *, executor: str = "
         prog = _Progress(campaign.name, len(tasks), len(existing), progress, stream)
         counts = {"ran": 0, "failed": 0, "fails": 0}
         n = workers or default_workers()
-        prefetch: list[Any] = []
 
         def on_record(rec: dict[str, Any]) -> None:
             atomic_write_text(tdir / f"{rec['task_id']}.json",
@@ -1231,11 +1231,6 @@ def run_campaign(campaign: Campaign, directory: str | Path, *, executor: str = "
             counts["failed"] += rec["status"] != "ok"
             counts["fails"] += rec.get("verdict") == "fails"
             prog.update(rec)
-            if not prefetch and len(todo) - counts["ran"] < n:
-                # a worker is idle from now on: load the output libraries meanwhile
-                th = threading.Thread(target=_import_output_libraries, daemon=True)
-                th.start()
-                prefetch.append(th)
 
         try:
             if todo:
@@ -1252,12 +1247,6 @@ def run_campaign(campaign: Campaign, directory: str | Path, *, executor: str = "
     return CampaignRun(directory=d, total=len(tasks), reused=len(existing), ran=counts["ran"],
                        failed=counts["failed"], failing_monitor=counts["fails"],
                        wall_s=time.monotonic() - t_start, results=results)
-
-
-def _import_output_libraries() -> None:
-    with contextlib.suppress(Exception):
-        import pyarrow.csv  # noqa: F401
-        import pyarrow.parquet  # noqa: F401
 
 
 def _write_manifest(c: Campaign, tasks: Sequence[TaskSpec], d: Path) -> None:
