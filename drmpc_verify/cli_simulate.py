@@ -93,6 +93,13 @@ def add_simulate_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="start of the 'after settling' window of the summary (default: a third "
         "of the duration)",
     )
+    p.add_argument(
+        "--monitor",
+        action="store_true",
+        help="also evaluate the online monitors (candidate (31), (34)-(36), (49), Remark 2, "
+        "observer bounds); the summary then says which ever failed, first when and by how "
+        "much, and with -o the report is written next to the run as FILE.npz.monitors.json",
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_simulate)
     return p
@@ -181,6 +188,11 @@ def run_simulate(args: argparse.Namespace) -> int:
             progress=_Progress(not args.quiet),
         )
         summ = res.summary(settling_time=v["settle"])
+        mon = None
+        if getattr(args, "monitor", False):
+            from .monitors import monitor
+
+            mon = monitor(res, scenario=v["scenario"])
         # render everything before writing anything
         png = None
         if args.plot:
@@ -194,12 +206,20 @@ def run_simulate(args: argparse.Namespace) -> int:
             atomic_write_bytes(args.output, blob)
         if png is not None:
             atomic_write_bytes(args.plot, png)
+        if mon is not None and args.output:
+            from .monitors import report_path_for
+
+            mon.save(report_path_for(args.output))
     except DrmpcError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     d = summ.to_dict()
+    if mon is not None:
+        d["monitors"] = mon.summary()
     if args.format == "json":
         sys.stdout.write(json.dumps(d, indent=1, allow_nan=False) + "\n")
     else:
         sys.stdout.write(summ.to_text() + "\n")
+        if mon is not None:
+            sys.stdout.write(mon.summary_text() + "\n")
     return 0 if res.metadata["termination"] == "completed" else 1
