@@ -609,6 +609,14 @@ class OCP:
         wd = self._from_nlp(w, lam)
         xi = np.vstack([wd["Z"][:3].T, wd["XN"][None, :]])
         u = wd["Z"][3:].T
+        return self._from_stats(t, xi0, u, xi, float(out["f"]) / self.prob.sigma, st, wall,
+                                method, w, wd)
+
+    def _from_stats(self, t: float, xi0: np.ndarray, u: np.ndarray, xi: np.ndarray, J: float,
+                    st: dict, wall: float, method: str, w: np.ndarray,
+                    warm_data: Any) -> OCPSolution:
+        """An :class:`OCPSolution` from an nlpsol call: status, iterations and time read from
+        the solver's stats (CasADi does not raise on failure), success only with finite ``w``."""
         p = self._p_rf(xi, t)
         ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(w)))
         return OCPSolution(
@@ -617,14 +625,14 @@ class OCP:
             u=_ro(u),
             xi=_ro(xi),
             p_rf=_ro(p),
-            J=float(out["f"]) / self.prob.sigma,
+            J=J,
             status=str(st.get("return_status", "unknown")),
             success=ok,
             iterations=int(st.get("iter_count", -1)),
             solve_time=float(st.get("t_wall_total", wall)),
             method=method,
             margins=self._margins(u, p),
-            warm_data=wd,
+            warm_data=warm_data,
         )
 
     def _solve_minmax(
@@ -660,24 +668,8 @@ class OCP:
             else w[mm.idx_u0][None, :]
         )
         xi = np.vstack([xi0[None, :], w[mm.idx_x[s0].reshape(-1, 3)]])
-        p = self._p_rf(xi, t)
-        margins = self._margins(u, p)
-        ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(w)))
-        return OCPSolution(
-            t=t,
-            xi0=_ro(xi0),
-            u=_ro(u),
-            xi=_ro(xi),
-            p_rf=_ro(p),
-            J=float(w[mm.idx_gamma]),
-            status=str(st.get("return_status", "unknown")),
-            success=ok,
-            iterations=int(st.get("iter_count", -1)),
-            solve_time=float(st.get("t_wall_total", wall)),
-            method=method,
-            margins=margins,
-            warm_data={"w": w, "lam_g": lam},
-        )
+        return self._from_stats(t, xi0, u, xi, float(w[mm.idx_gamma]), st, wall, method, w,
+                                {"w": w, "lam_g": lam})
 
     # ------------------------------------------------------------------ description
     def describe(self) -> dict[str, Any]:
