@@ -1,7 +1,7 @@
 """Wall time of the property suite (``pytest -m properties``) under the ``ci`` Hypothesis profile.
 
 Run: ``python benchmarks/bench_properties.py [--profile ci] [--budget 300] [-- PYTEST_ARGS...]``.
-Runs ``pytest -m properties tests/test_properties.py`` in a subprocess with
+Runs ``pytest -m properties tests/falsify/test_properties.py`` in a subprocess with
 ``HYPOTHESIS_PROFILE`` set (default ``ci``), BLAS/OpenMP pinned to one thread, the
 example database and pytest's cache disabled (so the timing does not depend on earlier
 runs), and prints the wall time, the slowest tests and the outcome against the budget
@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
         "pytest",
         "-m",
         "properties",
-        "tests/test_properties.py",
+        "tests/falsify/test_properties.py",
         "-q",
         "-p",
         "no:cacheprovider",

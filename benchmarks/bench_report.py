@@ -4,7 +4,7 @@ Run: ``python benchmarks/bench_report.py [--quick-only] [--notebook NAME ...]``.
 temporary folder (nothing in ``reports/`` is touched) through the same
 :func:`drmpc_verify.report.build.build_reports` that ``drmpc-verify report`` uses, and prints the
 total and per-notebook times against the budgets (the budget that used to be a timed assertion
-in ``tests/test_report.py``).  Figures go to ``benchmarks/results/report.json``.
+in ``tests/report/test_report.py``).  Figures go to ``benchmarks/results/report.json``.
 """
 
 from __future__ import annotations

@@ -314,7 +314,7 @@ def rollout_terminal(
 # The batched functions below evaluate the functions above for many steps at once with the
 # same floating-point operations in the same order (NumPy's sin/cos are the C library's, as
 # ``math``'s), so that the monitors of a whole run agree with the step-by-step evaluation to
-# round-off (tests/test_monitors_vectorized.py compares them on stored runs).
+# round-off (tests/monitors/test_monitors_vectorized.py compares them on stored runs).
 _CHUNK = 48  # steps per block: keeps the (steps, N, nodes) temporaries in cache
 
 

@@ -1,4 +1,4 @@
-"""Regenerate the stored runs and monitor reports of ``tests/test_monitors_vectorized.py``.
+"""Regenerate the stored runs and monitor reports of ``tests/monitors/test_monitors_vectorized.py``.
 
 The reports were written by the per-step implementation of the monitors (commit 5cbb87a,
 ``drmpc_verify/monitors/core.py`` before the vectorisation); rerunning this script with the

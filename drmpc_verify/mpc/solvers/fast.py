@@ -10,7 +10,7 @@ baseline (not a chain problem): IPOPT in the warm configuration, cold and warm.
 
 The Riccati step is the default because it gives the same applied inputs as ``"ssn"`` to
 ``1e-8`` on full closed loops of both presets and at random warm states
-(``tests/test_riccati.py``) in a fraction of the time (``benchmarks/bench_simulate.py``)."""
+(``tests/mpc/test_riccati.py``) in a fraction of the time (``benchmarks/bench_simulate.py``)."""
 
 from __future__ import annotations
 

@@ -15,8 +15,7 @@ from drmpc_verify.certify.conditions import analyse
 from drmpc_verify.falsify import strategies as S
 from drmpc_verify.paper.observers import exosystem_state
 from drmpc_verify.scenario import preset
-
-from .tolerances import MP_DPS, RTOL_FLOAT
+from tests.tolerances import MP_DPS, RTOL_FLOAT
 
 
 def scaled(fraction: float, **kw):

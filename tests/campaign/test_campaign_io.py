@@ -26,7 +26,7 @@ from drmpc_verify.campaign.engine import (
 from drmpc_verify.cli.main import main
 from drmpc_verify.errors import ScenarioError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 STAND_IN = "drmpc_verify.campaign:stand_in_task"
 
 

@@ -22,8 +22,7 @@ from drmpc_verify.monitors import core as M
 from drmpc_verify.paper.kinematics import follower_rhs
 from drmpc_verify.paper.terminal import terminal_control
 from drmpc_verify.scenario import preset
-
-from .tolerances import ATOL_ODE, RTOL_CROSS, RTOL_FLOAT
+from tests.tolerances import ATOL_ODE, RTOL_CROSS, RTOL_FLOAT
 
 SC = preset("paper-dob14").replace(
     {

@@ -15,7 +15,7 @@ import pytest
 from drmpc_verify._extras import EXTRAS, check, require
 from drmpc_verify.errors import DrmpcError, MissingExtraError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _run_without(module: str, argv: list[str], cwd: Path) -> subprocess.CompletedProcess:

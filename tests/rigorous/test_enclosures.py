@@ -17,8 +17,7 @@ from hypothesis import strategies as st
 
 from drmpc_verify.errors import ScenarioError
 from drmpc_verify.rigorous.harmonic import SupEnclosure, harmonic_sup
-
-from .tolerances import MP_DPS, RTOL_FLOAT
+from tests.tolerances import MP_DPS, RTOL_FLOAT
 
 #: disturbance (33) of Sec. VI as sine terms (an input): 0.0024 sin(2.5t + 1) + 0.0019 cos(1.25t)
 TERMS_33 = [(0.0024, 2.5, 1.0), (0.0019, 1.25, math.pi / 2)]

@@ -23,7 +23,7 @@ from drmpc_verify.monitors.records import MonitorReport
 
 pytest.importorskip("casadi")
 
-DATA = Path(__file__).parent / "data" / "monitor_runs"
+DATA = Path(__file__).resolve().parents[1] / "data" / "monitor_runs"
 # round-off of the batched evaluation against the per-step one (same operations; sums and
 # the transient bound's eigen form differ in the last bits), in units of each array's scale
 RTOL_ROUNDOFF = 1e-11

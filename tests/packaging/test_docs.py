@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 # sphinx, numpydoc and myst-parser come with the `test` extra: a missing one fails here (CI must
 # build the documentation), it is not skipped

@@ -28,7 +28,7 @@ import pytest
 from drmpc_verify.cli.main import main
 from drmpc_verify.scenario import preset
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 #: A cheap, valid campaign (the stand-in task), for the campaign cases that break
 #: something else than the file.

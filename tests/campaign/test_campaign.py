@@ -32,7 +32,7 @@ from drmpc_verify.cli.main import main
 from drmpc_verify.errors import ScenarioError
 from drmpc_verify.scenario import load_scenario, preset
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 STAND_IN = "drmpc_verify.campaign:stand_in_task"
 
 

@@ -23,8 +23,7 @@ from scipy.optimize import minimize_scalar
 from drmpc_verify.errors import DrmpcError, ScenarioError
 from drmpc_verify.rigorous.matrix import NotHurwitzError, expm_enclosure, norm2_enclosure
 from drmpc_verify.rigorous.transient import TransientEnclosure, transient_peak
-
-from .tolerances import MP_DPS, RTOL_FLOAT
+from tests.tolerances import MP_DPS, RTOL_FLOAT
 
 #: requested width in the paper case (the brief: <= 1e-6, aim 1e-8)
 WIDTH_PAPER = 1e-6

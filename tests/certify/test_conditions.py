@@ -12,8 +12,7 @@ from hypothesis import strategies as st
 
 from drmpc_verify import Reading, preset
 from drmpc_verify.certify.conditions import analyse, verdict_of
-
-from .tolerances import MP_DPS
+from tests.tolerances import MP_DPS
 
 
 def _bounded(sc, eta, rate):

@@ -21,8 +21,7 @@ from drmpc_verify.paper.observers import (
     place_gain,
     q1,
 )
-
-from .tolerances import RTOL_CROSS
+from tests.tolerances import RTOL_CROSS
 
 pole_sets = st.lists(st.floats(-8, -0.2), min_size=4, max_size=4, unique=True).filter(
     lambda ps: min(abs(a - b) for i, a in enumerate(ps) for b in ps[i + 1 :]) > 0.05

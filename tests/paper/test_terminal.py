@@ -11,8 +11,7 @@ from hypothesis import strategies as st
 
 from drmpc_verify.paper.kinematics import error_rhs_eq8
 from drmpc_verify.paper.terminal import gain_interval, lambda_r, r_value, terminal_control
-
-from .tolerances import MP_DPS, RTOL_FLOAT
+from tests.tolerances import MP_DPS, RTOL_FLOAT
 
 
 @given(p=st.floats(1e-3, 10), q=st.floats(1e-3, 10))

@@ -99,7 +99,7 @@ def test_closed_loops_are_the_stored_ones(name):
 
     from drmpc_verify.sim import load_result, simulate
 
-    data = Path(__file__).parent / "data"
+    data = Path(__file__).resolve().parents[1] / "data"
     spec = importlib.util.spec_from_file_location("_mkref", data / "make_monitor_reference.py")
     mk = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mk)

@@ -28,8 +28,7 @@ from drmpc_verify.paper.observers import (
     register,
 )
 from drmpc_verify.scenario import Scenario
-
-from .tolerances import RTOL_CROSS
+from tests.tolerances import RTOL_CROSS
 
 PRESET_OF = {"dob14": "paper-dob14", "dob19": "paper-dob19"}
 

@@ -33,7 +33,7 @@ from drmpc_verify.scenario import load_scenario
 #: falsification machinery at the end of the file are not marked.
 PROPERTY = pytest.mark.properties
 
-CX = Path(__file__).parent / "counterexamples"
+CX = Path(__file__).resolve().parents[1] / "counterexamples"
 
 
 def counterexample(name: str):
@@ -107,7 +107,11 @@ def test_observer_error_bounds(sc):
 @PROPERTY
 @scaled(CLOSED_LOOP)
 @example(counterexample("lemma3-34"))
-@example(load_scenario(Path(__file__).parent / "data" / "certified-implies-monitors-rk4.toml"))
+@example(
+    load_scenario(
+        Path(__file__).resolve().parents[1] / "data" / "certified-implies-monitors-rk4.toml"
+    )
+)
 @given(RUNS)
 def test_certified_implies_monitors(sc):
     """A design certified under the held compensation (the default reading: the repaired
