@@ -316,8 +316,10 @@ class SimulationResult:
         )
 
     def _own_index(self) -> np.ndarray:
-        """Index of the controller's own input set for ``u*``."""
-        if self.metadata["controller"] in ("drmpc", "nominal"):
+        """Index of the controller's own input set for ``u*`` (Problem 1's: the tightened (26))."""
+        from drmpc_verify.mpc.controllers import controller
+
+        if controller(self.metadata["controller"]).problem1:
             return np.asarray(self.tightened_index_u_star)
         return np.asarray(self.index_u_star)
 

@@ -154,3 +154,53 @@ def test_top_level_imports_skip_function_bodies_and_type_checking(tmp_path):
     got = _top_level_imports(f, "drmpc_verify.m")
     assert "drmpc_verify.io" in got
     assert not any("scenario" in g or "jsonio" in g for g in got)
+
+
+def _registered_names() -> set[str]:
+    from drmpc_verify.mpc.controllers import controller_names
+    from drmpc_verify.mpc.solvers import solver_names
+    from drmpc_verify.paper.observers import observer_names
+
+    return set(observer_names()) | set(controller_names()) | set(solver_names())
+
+
+#: the registries themselves (and the files that register into them)
+_REGISTRY_FILES = ("paper/observers/", "mpc/solvers/", "mpc/controllers.py")
+
+
+def _name_comparisons(src: str, names: set[str]) -> list[int]:
+    """Lines of ``src`` that compare something with a registered name (``== "dob14"``,
+    ``in ("drmpc", "nominal")``, ``match``-free): dispatch by string."""
+
+    def literals(node: ast.AST) -> set[str]:
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            return {node.value}
+        if isinstance(node, ast.Tuple | ast.List | ast.Set):
+            return set().union(*(literals(e) for e in node.elts)) if node.elts else set()
+        return set()
+
+    lines = []
+    for node in ast.walk(ast.parse(src)):
+        if isinstance(node, ast.Compare):
+            ops_ok = all(isinstance(o, ast.Eq | ast.NotEq | ast.In | ast.NotIn) for o in node.ops)
+            if ops_ok and any(literals(x) & names for x in [node.left, *node.comparators]):
+                lines.append(node.lineno)
+    return lines
+
+
+def test_no_registered_name_is_compared_as_a_string_outside_its_registry():
+    names = _registered_names()
+    found = {}
+    for p in PKG.rglob("*.py"):
+        rel = p.relative_to(PKG).as_posix()
+        if rel.startswith(_REGISTRY_FILES) or "notebooks" in p.parts:
+            continue
+        if hits := _name_comparisons(p.read_text(encoding="utf-8"), names):
+            found[rel] = hits
+    assert not found, f"dispatch on a registered name outside its registry: {found}"
+
+
+def test_name_comparisons_sees_the_forms_it_must():
+    names = {"dob14", "drmpc", "nominal"}
+    src = 'a == "dob14"\nif c in ("drmpc", "nominal"): pass\nb = "dob14"\nd != "other"\n'
+    assert _name_comparisons(src, names) == [1, 2]
