@@ -47,6 +47,7 @@ from drmpc_verify.mpc.backends import quiet_stdout
 from drmpc_verify.mpc.controllers import controller as lookup_controller
 from drmpc_verify.mpc.controllers import controller_names
 from drmpc_verify.mpc.problem import StageProblem, TranscriptionOptions, problem1, robust_problem
+from drmpc_verify.mpc.solvers._base import NewtonOptions
 from drmpc_verify.mpc.solvers.registry import get_solver, solver_names
 from drmpc_verify.mpc.transcription import exact_flow_np as _exact_flow_np
 from drmpc_verify.paper import kinematics as model
@@ -190,16 +191,18 @@ class OCP:
         self.newton: NewtonSolver | None = None
         self._phase1: Any = None  # the phase-1 feasibility solver (mpc.coldstart), built on demand
         self.riccati: RiccatiSolver | None = None
-        self._ssn_options: tuple[bool | str, float, int] | None = None  # ssn built on first use
+        self._ssn_options: NewtonOptions | None = None  # ssn built on first use
         self.compiled = "n/a"
         if self.ctl.chain:
-            self._build_chain(compile, newton_tol, newton_max_iter)
+            self._build_chain(
+                NewtonOptions(compile=compile, tol=newton_tol, max_iter=newton_max_iter)
+            )
         else:
             self._build_minmax(minmax_scenarios)
         self.build_time = time.perf_counter() - t_build
 
     # ------------------------------------------------------------------ construction
-    def _build_chain(self, compile: bool | str, tol: float, max_iter: int) -> None:
+    def _build_chain(self, newton: NewtonOptions) -> None:
         import casadi as ca
 
         if self.ctl.problem1:
@@ -215,7 +218,7 @@ class OCP:
         self._ng = nlp["g"].shape[0]
         self._cold = None
         self._warm_solver = None
-        self.backend.build_chain(self, nlp, meta, compile=compile, tol=tol, max_iter=max_iter)
+        self.backend.build_chain(self, nlp, meta, newton)
         # rollout: (xi0, xr, U[2xN]) -> (X[3xN+1], J, H[nh x N], hN)
         xi0 = ca.SX.sym("xi0", 3)
         xr = ca.SX.sym("xr", 3)
@@ -359,7 +362,6 @@ class OCP:
         """The candidate (31) as a plan from the actual state (used when a solve fails)."""
         u = self.candidate(prev)
         J, margins, xi = self._evaluate(xi0, t, u)
-        p = self._p_rf(xi, t)
         wd = self._shift(prev, np.asarray(xi0, dtype=float), t) if self.ctl.chain else {}
         if self.ctl.chain:
             # the plan's own states are the rollout from the actual state
@@ -368,19 +370,18 @@ class OCP:
             wd["XN"] = xi[-1].copy()
         else:
             wd = self._shift_minmax(prev, np.asarray(xi0, dtype=float))
-        return OCPSolution(
-            t=float(t),
-            xi0=_ro(xi0),
-            u=_ro(u),
-            xi=_ro(xi),
-            p_rf=_ro(p),
+        return self._solution(
+            float(t),
+            xi0,
+            u,
+            xi,
+            margins=margins,
             J=float(J),
             status=status,
             success=False,
             iterations=0,
             solve_time=0.0,
             method="candidate(31)",
-            margins=margins,
             warm_data=wd,
         )
 
@@ -550,22 +551,44 @@ class OCP:
     ) -> OCPSolution:
         """An :class:`OCPSolution` from an nlpsol call: status, iterations and time read from
         the solver's stats (CasADi does not raise on failure), success only with finite ``w``."""
-        p = self._p_rf(xi, t)
         ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(w)))
-        return OCPSolution(
-            t=t,
-            xi0=_ro(xi0),
-            u=_ro(u),
-            xi=_ro(xi),
-            p_rf=_ro(p),
+        return self._solution(
+            t,
+            xi0,
+            u,
+            xi,
             J=J,
             status=str(st.get("return_status", "unknown")),
             success=ok,
             iterations=int(st.get("iter_count", -1)),
             solve_time=float(st.get("t_wall_total", wall)),
             method=method,
-            margins=self._margins(u, p),
             warm_data=warm_data,
+        )
+
+    def _solution(
+        self,
+        t: float,
+        xi0: Any,
+        u: np.ndarray,
+        xi: np.ndarray,
+        *,
+        margins: dict[str, Any] | None = None,
+        **fields: Any,
+    ) -> OCPSolution:
+        """An :class:`OCPSolution` of the plan ``(u, xi)`` at ``t``: arrays copied read-only,
+        ``p_rf`` (4) of the plan and, unless given, its margins of (26)-(28); ``fields`` are
+        the solver's record (``J``, ``status``, ``success``, ``iterations``, ``solve_time``,
+        ``method``, ``warm_data``)."""
+        p = self._p_rf(xi, t)
+        return OCPSolution(
+            t=t,
+            xi0=_ro(xi0),
+            u=_ro(u),
+            xi=_ro(xi),
+            p_rf=_ro(p),
+            margins=self._margins(u, p) if margins is None else margins,
+            **fields,
         )
 
     def _solve_minmax(

@@ -10,7 +10,6 @@ from drmpc_verify.mpc.solvers.registry import register_solver
 
 if TYPE_CHECKING:
     from drmpc_verify.mpc.minmax import MinMaxProblem
-    from drmpc_verify.mpc.ocp import OCP
 
 __all__ = ["FatropBackend"]
 
@@ -22,26 +21,15 @@ class FatropBackend(SolverBackend):
     cold_method = "fatrop"
     minmax_method = "fatrop"
 
-    def build_chain(
-        self,
-        ocp: OCP,
-        nlp: dict[str, Any],
-        meta: dict[str, Any],
-        *,
-        compile: bool | str,
-        tol: float,
-        max_iter: int,
-    ) -> None:
+    def cold_solver(self, nlp: dict[str, Any], meta: dict[str, Any]) -> Any:
         from drmpc_verify.mpc.backends import make_fatrop
 
-        ocp._cold = make_fatrop(nlp, meta["equality"], name="fatrop_cold")
-        ocp._warm_solver = ocp._cold
+        return make_fatrop(nlp, meta["equality"], name="fatrop_cold")
 
-    def build_minmax(self, ocp: OCP, mm: MinMaxProblem) -> None:
+    def minmax_solver(self, mm: MinMaxProblem) -> Any:
         from drmpc_verify.mpc.backends import make_fatrop
 
-        ocp._cold = make_fatrop(mm.nlp, [], structured=False, name="fatrop_mm")
-        ocp._warm_solver = ocp._cold
+        return make_fatrop(mm.nlp, [], structured=False, name="fatrop_mm")
 
 
 register_solver(FatropBackend())

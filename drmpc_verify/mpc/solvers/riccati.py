@@ -16,6 +16,7 @@ from drmpc_verify.mpc.solvers.ssn import SsnBackend
 
 if TYPE_CHECKING:
     from drmpc_verify.mpc.ocp import OCP
+    from drmpc_verify.mpc.solvers._base import NewtonOptions
 
 __all__ = ["RiccatiBackend", "ssn_solver"]
 
@@ -27,9 +28,8 @@ def ssn_solver(ocp: OCP) -> Any:
     if ocp.newton is None:
         from drmpc_verify.mpc.ssn import NewtonSolver
 
-        assert ocp._ssn_options is not None  # set by RiccatiBackend.build_chain
-        compile_, tol, max_iter = ocp._ssn_options
-        ocp.newton = NewtonSolver(ocp.prob, compile=compile_, tol=tol, max_iter=max_iter)
+        assert ocp._ssn_options is not None  # set by RiccatiBackend.build_newton
+        ocp.newton = NewtonSolver(ocp.prob, **ocp._ssn_options.kwargs())
     return ocp.newton
 
 
@@ -37,28 +37,17 @@ class RiccatiBackend(SsnBackend):
     name = "riccati"
     description = "as fast: Newton steps by a stage-wise Riccati recursion (compiled), sparse QR where it does not apply"
 
-    def build_chain(
-        self,
-        ocp: OCP,
-        nlp: dict[str, Any],
-        meta: dict[str, Any],
-        *,
-        compile: bool | str,
-        tol: float,
-        max_iter: int,
-    ) -> None:
-        from drmpc_verify.mpc.backends import make_ipopt
+    def build_newton(self, ocp: OCP, newton: NewtonOptions) -> None:
+        """The Riccati solver now, the sparse-QR fallback on first use (:func:`ssn_solver`)."""
         from drmpc_verify.mpc.riccati import RiccatiSolver
 
-        ocp._cold = make_ipopt(nlp, "cold", name="ipopt_cold")
-        ocp._warm_solver = ocp._cold  # the IPOPT fallback, as for "ssn"
-        ocp._ssn_options = (compile, tol, max_iter)
-        ocp.newton = None  # the sparse-QR fallback, built on first use (ssn_solver)
-        ocp.riccati = RiccatiSolver(ocp.prob, compile=compile, tol=tol, max_iter=max_iter)
+        ocp._ssn_options = newton
+        ocp.newton = None
+        ocp.riccati = RiccatiSolver(ocp.prob, **newton.kwargs())
         ocp.compiled = f"riccati {ocp.riccati.compiled}; ssn on first use"
 
     def newton_step(self, ocp: OCP, args: tuple) -> tuple[Any, str, float, int]:
-        assert ocp.riccati is not None  # built by build_chain (ocp.newton on first use)
+        assert ocp.riccati is not None  # built by build_newton (ocp.newton on first use)
         res = ocp.riccati.solve(*args)
         if res.converged:
             return res, " (Riccati)", 0.0, 0

@@ -12,7 +12,6 @@ from drmpc_verify.mpc.solvers.registry import register_solver
 
 if TYPE_CHECKING:
     from drmpc_verify.mpc.minmax import MinMaxProblem
-    from drmpc_verify.mpc.ocp import OCP
 
 __all__ = ["SqpBackend"]
 
@@ -23,22 +22,12 @@ class SqpBackend(SolverBackend):
     gap_sign = -1.0  # hpipm's convention for the gap rows
     quiet = True
 
-    def build_chain(
-        self,
-        ocp: OCP,
-        nlp: dict[str, Any],
-        meta: dict[str, Any],
-        *,
-        compile: bool | str,
-        tol: float,
-        max_iter: int,
-    ) -> None:
-        from drmpc_verify.mpc.backends import make_ipopt, make_sqp
+    def warm_solver(self, nlp: dict[str, Any], meta: dict[str, Any], cold: Any) -> Any:
+        from drmpc_verify.mpc.backends import make_sqp
 
-        ocp._cold = make_ipopt(nlp, "cold", name="ipopt_cold")
-        ocp._warm_solver = make_sqp(nlp, structured=True)
+        return make_sqp(nlp, structured=True)
 
-    def build_minmax(self, ocp: OCP, mm: MinMaxProblem) -> None:
+    def minmax_solver(self, mm: MinMaxProblem) -> Any:
         raise OptionError(
             "solver",
             "sqp",

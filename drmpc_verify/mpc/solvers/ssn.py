@@ -8,11 +8,12 @@ Newton does not converge, the cold IPOPT instance from the same primal guess
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from drmpc_verify.mpc.solvers._base import SolverBackend
+from drmpc_verify.mpc.solvers._base import NewtonOptions, SolverBackend
 from drmpc_verify.mpc.solvers.registry import register_solver
 
 if TYPE_CHECKING:
@@ -25,74 +26,47 @@ class SsnBackend(SolverBackend):
     name = "ssn"
     description = "semi-smooth Newton warm solves (sparse QR), IPOPT cold and as fallback"
 
-    def build_chain(
-        self,
-        ocp: OCP,
-        nlp: dict[str, Any],
-        meta: dict[str, Any],
-        *,
-        compile: bool | str,
-        tol: float,
-        max_iter: int,
-    ) -> None:
-        from drmpc_verify.mpc.backends import make_ipopt
+    def build_newton(self, ocp: OCP, newton: NewtonOptions) -> None:
+        """The sparse-QR Newton solver; its fallback is the cold IPOPT instance from the
+        shifted primal guess (:meth:`SolverBackend.warm_solver`)."""
         from drmpc_verify.mpc.ssn import NewtonSolver
 
-        ocp._cold = make_ipopt(nlp, "cold", name="ipopt_cold")
-        # the fallback is the cold instance from the shifted primal guess: building a
-        # second IPOPT instance costs as much as the first (~0.6 s) for a rare event
-        ocp._warm_solver = ocp._cold
-        ocp.newton = NewtonSolver(ocp.prob, compile=compile, tol=tol, max_iter=max_iter)
+        ocp.newton = NewtonSolver(ocp.prob, **newton.kwargs())
         ocp.compiled = ocp.newton.compiled
 
     def newton_step(self, ocp: OCP, args: tuple) -> tuple[Any, str, float, int]:
         """The Newton solve: ``(result, status tag, time and iterations spent before it)``."""
-        assert ocp.newton is not None  # built by build_chain
+        assert ocp.newton is not None  # built by build_newton
         return ocp.newton.solve(*args), "", 0.0, 0
 
     def solve_warm(
         self, ocp: OCP, wd: dict[str, Any], xi0: np.ndarray, t: float, xr: np.ndarray
     ) -> OCPSolution:
-        from drmpc_verify.mpc.ocp import OCPSolution, _ro
-
         args = (wd["Z"], wd["XN"], wd["LAM"], wd["MU"], wd["MUN"], xi0, xr)
         res, tag, spent, its = self.newton_step(ocp, args)
         if res.converged:
             wd2 = {"Z": res.Z, "XN": res.XN, "LAM": res.LAM, "MU": res.MU, "MUN": res.MUN}
             xi = np.vstack([res.Z[:3].T, res.XN[None, :]])
-            u = res.Z[3:].T
-            p = ocp._p_rf(xi, t)
-            return OCPSolution(
-                t=t,
-                xi0=_ro(xi0),
-                u=_ro(u),
-                xi=_ro(xi),
-                p_rf=_ro(p),
+            return ocp._solution(
+                t,
+                xi0,
+                res.Z[3:].T,
+                xi,
                 J=float(res.J),
                 status=f"Newton{tag}: converged",
                 success=True,
                 iterations=its + res.iterations,
                 solve_time=spent + res.solve_time,
                 method="newton",
-                margins=ocp._margins(u, p),
                 warm_data=wd2,
             )
         w0, lam0 = ocp._to_nlp(wd)
         sol = ocp._solve_nlp(ocp._warm_solver, w0, lam0, xi0, t, xr, "ipopt-fallback")
-        return OCPSolution(
-            t=t,
-            xi0=sol.xi0,
-            u=sol.u,
-            xi=sol.xi,
-            p_rf=sol.p_rf,
-            J=sol.J,
+        return replace(
+            sol,
             status=f"Newton{tag}: {res.status}; IPOPT: {sol.status}",
-            success=sol.success,
             iterations=its + res.iterations + sol.iterations,
             solve_time=spent + res.solve_time + sol.solve_time,
-            method=sol.method,
-            margins=sol.margins,
-            warm_data=sol.warm_data,
         )
 
 
