@@ -90,6 +90,7 @@ place to attach a report, save it next to the result file as
 
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -109,6 +110,7 @@ from drmpc_verify.monitors.bounds import (  # noqa: F401
 )
 from drmpc_verify.monitors.candidate import Candidate, candidate_31  # noqa: F401
 from drmpc_verify.monitors.context import (  # noqa: F401
+    MonitorContext,
     Tolerances,
     _ocp_margins,
     build_context,
@@ -227,14 +229,13 @@ def monitor(
     MonitorReport
     """
     from drmpc_verify.certify.constants import problem1_constants
+    from drmpc_verify.sim.hypotheses import qualify, violations
 
     run = run_data_from_result(result)
     sc = scenario
-    if varrho is None:
-        varrho = run.varrho
-    if eps is None:
-        eps = run.eps
-    pc = problem1_constants(sc, varrho=varrho, eps=eps)
+    pc = problem1_constants(
+        sc, varrho=run.varrho if varrho is None else varrho, eps=run.eps if eps is None else eps
+    )
     q2 = _q2(sc.weights.Q, q_reading)
     tol = Tolerances(
         value_atol=value_atol,
@@ -259,55 +260,63 @@ def monitor(
         signal=signal,
     )
     traces = evaluate_all(ctx)
-    q, K, t = ctx.q, ctx.K, ctx.t
-    xr = np.asarray(_ref(sc, t), dtype=float).reshape(-1, 3)
+    settings = _settings(ctx)
+    hyp = violations(result)
+    if any(v is not None for v in hyp.values()):  # implementation effects (Sec. VI-B)
+        traces = qualify(traces, result)
+        settings["hypotheses_broken_from"] = hyp
+    return MonitorReport(
+        traces={tr.name: tr for tr in traces}, settings=settings, series=_series(ctx)
+    )
+
+
+#: ``MonitorReport.series`` taken from the context's quantities: series name -> key of ``q``
+_SERIES_OF_Q = {
+    "V_exact": "V_exact",
+    "quad_err": "quad_err",
+    "I_e": "I_e",
+    "I_zoh": "I_zoh",
+    "rhs49": "rhs49",
+    "rhs49_zoh": "rhs49_zoh",
+    "dV": "dV",
+    "J_candidate": "J_cand",
+    "J_candidate_zoh_ocp": "J_zoh_q",
+    "zoh_gap": "zoh_gap",
+    "index_applied": "idx_applied",
+    "index_26": "idx26",
+}
+
+
+def _series(ctx: MonitorContext) -> dict[str, np.ndarray]:
+    """The per-step series of the report: ``t``, ``||p(t_k)||``, ``V`` and the quantities of
+    the monitors (read-only copies)."""
+    run, K, t = ctx.run, ctx.K, ctx.t
+    xr = np.asarray(_ref(ctx.sc, t), dtype=float).reshape(-1, 3)
     p_norm = np.linalg.norm(_err(run.xi[:K], xr)[0], axis=1) if K else np.zeros(0)
-    series = {
-        "t": _ro(t),
-        "p_norm": _ro(p_norm),
-        "V": _ro(run.V[:K]),
-        "V_exact": _ro(q["V_exact"]),
-        "quad_err": _ro(q["quad_err"]),
-        "I_e": _ro(q["I_e"]),
-        "I_zoh": _ro(q["I_zoh"]),
-        "rhs49": _ro(q["rhs49"]),
-        "rhs49_zoh": _ro(q["rhs49_zoh"]),
-        "dV": _ro(q["dV"]),
-        "J_candidate": _ro(q["J_cand"]),
-        "J_candidate_zoh_ocp": _ro(q["J_zoh_q"]),
-        "zoh_gap": _ro(q["zoh_gap"]),
-        "index_applied": _ro(q["idx_applied"]),
-        "index_26": _ro(q["idx26"]),
-        "max_edv": _ro(run.max_edv[:K]),
-        "dhat": _ro(run.dhat[:K]),
-    }
-    settings = {
-        "varrho": pc.varrho,
-        "eps": pc.eps,
-        "r": pc.r,
-        "q_reading": q_reading,
-        "q2": q2,
+    series = {"t": t, "p_norm": p_norm, "V": run.V[:K]}
+    series.update({name: ctx.q[key] for name, key in _SERIES_OF_Q.items()})
+    series.update({"max_edv": run.max_edv[:K], "dhat": run.dhat[:K]})
+    return {name: _ro(v) for name, v in series.items()}
+
+
+def _settings(ctx: MonitorContext) -> dict[str, Any]:
+    """The constants, readings and tolerances the report was computed with."""
+    sc = ctx.sc
+    return {
+        "varrho": ctx.varrho,
+        "eps": ctx.eps,
+        "r": ctx.r,
+        "q_reading": ctx.q_reading,
+        "q2": ctx.q2,
         "tightening": sc.reading.tightening,
         "lambda_r": sc.reading.lambda_r,
-        "value_atol": value_atol,
-        "value_rtol": value_rtol,
-        "state_atol": state_atol,
-        "input_atol": input_atol,
-        "edv_atol": edv_atol,
-        "edv_rtol": edv_rtol,
-        "substeps": substeps,
+        **{f.name: getattr(ctx.tol, f.name) for f in dataclasses.fields(ctx.tol)},
+        "substeps": ctx.substeps,
         "scenario": sc.name,
         "scenario_digest": sc.digest(),
         "constraint_27_points": "tau = t_k + j delta, j = 1..N",
         "terminal_weight": "g = 1/2 ||p||^2",
     }
-    from drmpc_verify.sim.hypotheses import qualify, violations
-
-    hyp = violations(result)
-    if any(v is not None for v in hyp.values()):  # implementation effects (Sec. VI-B)
-        traces = qualify(traces, result)
-        settings["hypotheses_broken_from"] = hyp
-    return MonitorReport(traces={tr.name: tr for tr in traces}, settings=settings, series=series)
 
 
 _SIM_CACHE: dict[str, Any] = {}

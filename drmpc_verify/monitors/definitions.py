@@ -1,8 +1,13 @@
 """The built-in monitors, registered in the order of the report (see :mod:`.registry`).
 
-Each function reads the quantities of :class:`~drmpc_verify.monitors.context.MonitorContext`
-(computed once for the whole run) and states one inequality of Sec. V / the appendix; the
-module docstring of :mod:`drmpc_verify.monitors.core` describes them and their tolerances.
+Each row of the tables below states one inequality of Sec. V / the appendix and reads its
+sides from the quantities of :class:`~drmpc_verify.monitors.context.MonitorContext` (computed
+once for the whole run); the module docstring of :mod:`drmpc_verify.monitors.core` describes
+them and their tolerances.  A row's ``applies`` names the readings of the compensation
+(ambiguity D) it is derived for, else its kind is ``"stronger"``: e.g. (34) with
+``int |e_dv|`` is the proof's step for a continuously applied ``dhat_v``; under the held
+compensation of Algorithm 1 the plant's mismatch is ``d_v - dhat_v(t_k)`` and the repaired
+monitors (:mod:`.repaired`) state what is proved.
 """
 
 from __future__ import annotations
@@ -19,21 +24,13 @@ from drmpc_verify.monitors.bounds import (
     dob19_transient_bound,
     rate_sup_upper,
 )
-from drmpc_verify.monitors.registry import register
+from drmpc_verify.monitors.registry import Inequality, register, register_table
 
 if TYPE_CHECKING:
     from drmpc_verify.monitors.context import MonitorContext
     from drmpc_verify.monitors.records import MonitorTrace
 
 __all__: list[str] = []
-
-
-def _kind(c: MonitorContext, kind: str, applies: tuple[str, ...]) -> str:
-    """``kind`` when the run's compensation (ambiguity D) is one the inequality is derived for,
-    else ``"stronger"``: e.g. (34) with ``int |e_dv|`` is the proof's step for a continuously
-    applied ``dhat_v``; under the held compensation of Algorithm 1 the plant's mismatch is
-    ``d_v - dhat_v(t_k)`` and the repaired monitors (:mod:`.repaired`) state what is proved."""
-    return kind if c.sc.reading.compensation in applies else "stronger"
 
 
 _PEAKS: dict[bytes, float] = {}
@@ -78,7 +75,8 @@ def _observer_design(obs: Any) -> Any:
     return hit
 
 
-def _eaT(c: MonitorContext) -> float:
+def eaT(c: MonitorContext) -> float:
+    """``e^{aT}`` of (35)-(49) for the run's scenario."""
     return math.exp(c.sc.robot.a * c.sc.horizon.T)
 
 
@@ -111,202 +109,6 @@ def _ocp_solved(c: MonitorContext) -> MonitorTrace:
     )
 
 
-@register("candidate.input_26")
-def _cand_26(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "candidate.input_26",
-        reference="(31), (26), Lemma 1",
-        kind="theorem",
-        statement="every input of the candidate (31) at t_{k+1} (tail and (13)) lies in the "
-        "tightened set (26): index <= 1",
-        at="next",
-        lhs=1.0 - c.q["c26"],
-        rhs=1.0,
-        tol=c.tol.input_atol,
-    )
-
-
-@register("candidate.state_27")
-def _cand_27(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "candidate.state_27",
-        reference="(31), (27), Lemma 3 (2)",
-        kind="theorem",
-        statement="the candidate's nominal error satisfies ||p(t_{k+1}+j delta)|| <= r T/(j delta),"
-        " j = 1..N",
-        at="next",
-        lhs=-c.q["c27"],
-        rhs=0.0,
-        tol=c.tol.state_atol,
-    )
-
-
-@register("candidate.terminal_28")
-def _cand_28(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "candidate.terminal_28",
-        reference="(31), (28), Lemma 4",
-        kind="theorem",
-        statement="the candidate ends in Omega_eps: ||p(t_{k+1}+T|t_{k+1})|| <= eps",
-        at="next",
-        lhs=c.q["p_end_c"],
-        rhs=c.eps,
-        tol=c.tol.state_atol,
-    )
-
-
-# --------------------------------------------------------------------------- Lemmas 3-4
-@register("lemma3.eq34")
-def _eq34(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "lemma3.eq34",
-        reference="Lemma 3, (34)",
-        kind=_kind(c, "proof", ("continuous",)),
-        statement="||xi_f(t_{k+1}) - xi*_f(t_{k+1}|t_k)|| <= e^{a delta} int |e_dv|",
-        at="next",
-        lhs=c.q["gap34"],
-        rhs=bound_34(c.q["I_e"], c.sc.robot.a, c.sc.horizon.delta),
-        tol=c.tol.state_atol,
-    )
-
-
-@register("lemma3.eq34_zoh")
-def _eq34_zoh(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "lemma3.eq34_zoh",
-        reference="Lemma 3, (34) with (30) as applied",
-        kind=_kind(c, "proof", ("held",)),
-        statement="||xi_f(t_{k+1}) - xi*_f(t_{k+1}|t_k)|| <= e^{a delta} int |d_v - dhat_v(t_k)| "
-        "(the mismatch under the held compensation (30))",
-        at="next",
-        lhs=c.q["gap34"],
-        rhs=bound_34(c.q["I_zoh"], c.sc.robot.a, c.sc.horizon.delta),
-        tol=c.tol.state_atol,
-        note=_held_note(),
-    )
-
-
-@register("lemma3.eq35")
-def _eq35(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "lemma3.eq35",
-        reference="Lemma 3, (35)",
-        kind=_kind(c, "proof", ("continuous",)),
-        statement="||p(t_k+T|t_{k+1})|| <= ||p*(t_k+T|t_k)|| + e^{aT} int |e_dv| (measured)",
-        at="next",
-        lhs=c.q["p_kT"],
-        rhs=c.q["p_end_opt"] + _eaT(c) * c.q["I_e"],
-        tol=c.tol.state_atol,
-    )
-
-
-@register("lemma3.eq35_zoh")
-def _eq35_zoh(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "lemma3.eq35_zoh",
-        reference="Lemma 3, (35) with (30) as applied",
-        kind=_kind(c, "proof", ("held",)),
-        statement="||p(t_k+T|t_{k+1})|| <= ||p*(t_k+T|t_k)|| + e^{aT} int |d_v - dhat_v(t_k)|",
-        at="next",
-        lhs=c.q["p_kT"],
-        rhs=c.q["p_end_opt"] + _eaT(c) * c.q["I_zoh"],
-        tol=c.tol.state_atol,
-    )
-
-
-@register("lemma3.eq35_printed")
-def _eq35_printed(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "lemma3.eq35_printed",
-        reference="Lemma 3, (35)",
-        kind=_kind(c, "proof", ("continuous", "predictive")),
-        statement="||p(t_k+T|t_{k+1})|| <= ||p*(t_k+T|t_k)|| + varrho delta e^{aT} (as printed)",
-        at="next",
-        lhs=c.q["p_kT"],
-        rhs=c.q["p_end_opt"] + c.varrho * c.sc.horizon.delta * _eaT(c),
-        tol=c.tol.state_atol,
-    )
-
-
-@register("lemma3.eq36")
-def _eq36(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "lemma3.eq36",
-        reference="Lemma 3, (36)",
-        kind="proof",
-        statement="||p(t_k+T|t_{k+1})|| <= r",
-        at="next",
-        lhs=c.q["p_kT"],
-        rhs=c.r,
-        tol=c.tol.state_atol,
-    )
-
-
-@register("lemma4.eq41")
-def _eq41(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "lemma4.eq41",
-        reference="Lemma 4, (41)",
-        kind="proof",
-        statement="||p(t_{k+1}+T|t_{k+1})|| <= ||p(t_k+T|t_{k+1})|| e^{-k delta} under (13)",
-        at="next",
-        lhs=c.q["p_end_c"],
-        rhs=c.q["p_kT"] * math.exp(-c.sc.terminal.k_min * c.sc.horizon.delta),
-        tol=c.tol.state_atol,
-    )
-
-
-# --------------------------------------------------------------------------- Theorem 2
-@register("value.eq49")
-def _eq49(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "value.eq49",
-        reference="Theorem 2, (49)",
-        kind=_kind(c, "theorem", ("continuous",)),
-        statement=f"V(t_{{k+1}}) - V(t_k) <= rhs of (49) with the measured int |e_dv| "
-        f"(q reading: {c.q_reading})",
-        at="next",
-        lhs=c.q["dV"],
-        rhs=c.q["rhs49"],
-        tol=c.q["tol49"],
-        note="tolerance = discretisation gap of the candidate, max(0, J_OCP(ZOH form of (31)) "
-        "- J((31))), + quadrature error of V(t_k) + value_atol + value_rtol |V|",
-    )
-
-
-@register("value.eq49_zoh")
-def _eq49_zoh(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "value.eq49_zoh",
-        reference="(49) with (30) as applied",
-        kind=_kind(c, "proof", ("held",)),
-        statement="V(t_{k+1}) - V(t_k) <= rhs of (49) with int |d_v - dhat_v(t_k)| in place of "
-        "int |e_dv|",
-        at="next",
-        lhs=c.q["dV"],
-        rhs=c.q["rhs49_zoh"],
-        tol=c.q["tol49"],
-    )
-
-
-@register("value.eq43")
-def _eq43(c: MonitorContext) -> MonitorTrace:
-    Vn = c.q["Vn"]
-    return c.trace(
-        "value.eq43",
-        reference="(43)",
-        kind="proof",
-        statement="V(t_{k+1}) <= J(candidate (31)): the optimum is at least as good as the "
-        "candidate (the candidate in its ZOH form, costed by the OCP's own quadrature)",
-        at="next",
-        lhs=Vn,
-        rhs=c.q["J_zoh_q"],
-        tol=c.tol.value_atol + c.tol.value_rtol * np.abs(Vn),
-        note="the OCP optimises over piecewise-constant inputs, so the comparison is with the "
-        "ZOH form of (31) ((13) evaluated at t_k + T and held) in the OCP's discretisation",
-    )
-
-
 def _b45(c: MonitorContext, I: np.ndarray) -> np.ndarray:
     h = c.sc.horizon
     return bound_45(I, a=c.sc.robot.a, T=h.T, delta=h.delta, r=c.r, q2=c.q2)
@@ -316,105 +118,224 @@ def _b47(c: MonitorContext, I: np.ndarray) -> np.ndarray:
     return bound_47(I, a=c.sc.robot.a, T=c.sc.horizon.T, eps=c.eps, r=c.r)
 
 
-@register("value.eq45")
-def _eq45(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "value.eq45",
-        reference="(44)-(45)",
-        kind=_kind(c, "proof", ("continuous",)),
-        statement=f"Delta V_1 <= rhs of (45) (q reading: {c.q_reading})",
-        at="next",
-        lhs=c.q["dv1"],
-        rhs=_b45(c, c.q["I_e"]),
-        tol=c.tol.value_atol,
-    )
+def _b34(c: MonitorContext, I: np.ndarray) -> np.ndarray:
+    return bound_34(I, c.sc.robot.a, c.sc.horizon.delta)
 
 
-@register("value.eq47")
-def _eq47(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "value.eq47",
-        reference="(46)-(47), (12)",
-        kind=_kind(c, "proof", ("continuous",)),
-        statement="Delta V_2 <= 1/2 e^{aT} (eps + r) int |e_dv|",
-        at="next",
-        lhs=c.q["dv2"],
-        rhs=_b47(c, c.q["I_e"]),
-        tol=c.tol.value_atol,
-    )
+_CONT, _HELD = ("continuous",), ("held",)
+_STATEMENT_34 = "||xi_f(t_{k+1}) - xi*_f(t_{k+1}|t_k)|| <= e^{a delta} int "
+_STATEMENT_35 = "||p(t_k+T|t_{k+1})|| <= ||p*(t_k+T|t_k)|| + "
+_AS_APPLIED = " with (30) as applied"
 
-
-@register("value.eq45_zoh")
-def _eq45_zoh(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "value.eq45_zoh",
-        reference="(44)-(45) with (30) as applied",
-        kind=_kind(c, "proof", ("held",)),
-        statement=f"Delta V_1 <= rhs of (45) with int |d_v - dhat_v(t_k)| (q reading: "
-        f"{c.q_reading})",
-        at="next",
-        lhs=c.q["dv1"],
-        rhs=_b45(c, c.q["I_zoh"]),
-        tol=c.tol.value_atol,
-    )
-
-
-@register("value.eq47_zoh")
-def _eq47_zoh(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "value.eq47_zoh",
-        reference="(46)-(47) with (30) as applied",
-        kind=_kind(c, "proof", ("held",)),
-        statement="Delta V_2 <= 1/2 e^{aT} (eps + r) int |d_v - dhat_v(t_k)|",
-        at="next",
-        lhs=c.q["dv2"],
-        rhs=_b47(c, c.q["I_zoh"]),
-        tol=c.tol.value_atol,
-    )
-
-
-# --------------------------------------------------------------------------- inputs
-@register("remark2.applied_in_U")
-def _remark2(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "remark2.applied_in_U",
-        reference="Remark 2, (2), (30)",
-        kind="claim",
-        statement="the applied input u* - [dhat_v, 0] lies in U: |v|/a + |w|/b <= 1",
-        at="now",
-        lhs=c.q["idx_applied"],
-        rhs=1.0,
-        tol=c.tol.input_atol,
-    )
-
-
-@register("ocp.tightened_26")
-def _tightened_26(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "ocp.tightened_26",
-        reference="(26)",
-        kind="proof",
-        statement="the solver's first input lies in the tightened set (26)",
-        at="now",
-        lhs=c.q["idx26"],
-        rhs=1.0,
-        tol=c.tol.input_atol,
-    )
-
-
-# --------------------------------------------------------------------------- observers
-@register("observer.within_varrho")
-def _within_varrho(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "observer.within_varrho",
-        reference="Lemma 3 (1), Theorem 1",
-        kind="proof",
-        statement="max |e_dv| over [t_k, t_{k+1}] <= varrho",
-        at="now",
-        lhs=c.run.max_edv[: c.K],
-        rhs=c.varrho,
-        tol=c.tol.edv_atol + c.tol.edv_rtol * c.varrho,
-    )
+register_table(
+    [
+        # candidate (31): recursive feasibility (Theorem 1 via Lemmas 3-4)
+        Inequality(
+            "candidate.input_26",
+            "(31), (26), Lemma 1",
+            "theorem",
+            "every input of the candidate (31) at t_{k+1} (tail and (13)) lies in the "
+            "tightened set (26): index <= 1",
+            "next",
+            lambda c: (1.0 - c.q["c26"], 1.0, c.tol.input_atol),
+        ),
+        Inequality(
+            "candidate.state_27",
+            "(31), (27), Lemma 3 (2)",
+            "theorem",
+            "the candidate's nominal error satisfies ||p(t_{k+1}+j delta)|| <= r T/(j delta),"
+            " j = 1..N",
+            "next",
+            lambda c: (-c.q["c27"], 0.0, c.tol.state_atol),
+        ),
+        Inequality(
+            "candidate.terminal_28",
+            "(31), (28), Lemma 4",
+            "theorem",
+            "the candidate ends in Omega_eps: ||p(t_{k+1}+T|t_{k+1})|| <= eps",
+            "next",
+            lambda c: (c.q["p_end_c"], c.eps, c.tol.state_atol),
+        ),
+        # Lemmas 3-4
+        Inequality(
+            "lemma3.eq34",
+            "Lemma 3, (34)",
+            "proof",
+            _STATEMENT_34 + "|e_dv|",
+            "next",
+            lambda c: (c.q["gap34"], _b34(c, c.q["I_e"]), c.tol.state_atol),
+            applies=_CONT,
+        ),
+        Inequality(
+            "lemma3.eq34_zoh",
+            "Lemma 3, (34)" + _AS_APPLIED,
+            "proof",
+            _STATEMENT_34 + "|d_v - dhat_v(t_k)| (the mismatch under the held compensation (30))",
+            "next",
+            lambda c: (c.q["gap34"], _b34(c, c.q["I_zoh"]), c.tol.state_atol),
+            applies=_HELD,
+            note=_held_note(),
+        ),
+        Inequality(
+            "lemma3.eq35",
+            "Lemma 3, (35)",
+            "proof",
+            _STATEMENT_35 + "e^{aT} int |e_dv| (measured)",
+            "next",
+            lambda c: (c.q["p_kT"], c.q["p_end_opt"] + eaT(c) * c.q["I_e"], c.tol.state_atol),
+            applies=_CONT,
+        ),
+        Inequality(
+            "lemma3.eq35_zoh",
+            "Lemma 3, (35)" + _AS_APPLIED,
+            "proof",
+            _STATEMENT_35 + "e^{aT} int |d_v - dhat_v(t_k)|",
+            "next",
+            lambda c: (c.q["p_kT"], c.q["p_end_opt"] + eaT(c) * c.q["I_zoh"], c.tol.state_atol),
+            applies=_HELD,
+        ),
+        Inequality(
+            "lemma3.eq35_printed",
+            "Lemma 3, (35)",
+            "proof",
+            _STATEMENT_35 + "varrho delta e^{aT} (as printed)",
+            "next",
+            lambda c: (
+                c.q["p_kT"],
+                c.q["p_end_opt"] + c.varrho * c.sc.horizon.delta * eaT(c),
+                c.tol.state_atol,
+            ),
+            applies=("continuous", "predictive"),
+        ),
+        Inequality(
+            "lemma3.eq36",
+            "Lemma 3, (36)",
+            "proof",
+            "||p(t_k+T|t_{k+1})|| <= r",
+            "next",
+            lambda c: (c.q["p_kT"], c.r, c.tol.state_atol),
+        ),
+        Inequality(
+            "lemma4.eq41",
+            "Lemma 4, (41)",
+            "proof",
+            "||p(t_{k+1}+T|t_{k+1})|| <= ||p(t_k+T|t_{k+1})|| e^{-k delta} under (13)",
+            "next",
+            lambda c: (
+                c.q["p_end_c"],
+                c.q["p_kT"] * math.exp(-c.sc.terminal.k_min * c.sc.horizon.delta),
+                c.tol.state_atol,
+            ),
+        ),
+        # Theorem 2
+        Inequality(
+            "value.eq49",
+            "Theorem 2, (49)",
+            "theorem",
+            "V(t_{k+1}) - V(t_k) <= rhs of (49) with the measured int |e_dv|",
+            "next",
+            lambda c: (c.q["dV"], c.q["rhs49"], c.q["tol49"]),
+            applies=_CONT,
+            names_q=True,
+            note="tolerance = discretisation gap of the candidate, max(0, J_OCP(ZOH form of "
+            "(31)) - J((31))), + quadrature error of V(t_k) + value_atol + value_rtol |V|",
+        ),
+        Inequality(
+            "value.eq49_zoh",
+            "(49)" + _AS_APPLIED,
+            "proof",
+            "V(t_{k+1}) - V(t_k) <= rhs of (49) with int |d_v - dhat_v(t_k)| in place of "
+            "int |e_dv|",
+            "next",
+            lambda c: (c.q["dV"], c.q["rhs49_zoh"], c.q["tol49"]),
+            applies=_HELD,
+        ),
+        Inequality(
+            "value.eq43",
+            "(43)",
+            "proof",
+            "V(t_{k+1}) <= J(candidate (31)): the optimum is at least as good as the "
+            "candidate (the candidate in its ZOH form, costed by the OCP's own quadrature)",
+            "next",
+            lambda c: (
+                c.q["Vn"],
+                c.q["J_zoh_q"],
+                c.tol.value_atol + c.tol.value_rtol * np.abs(c.q["Vn"]),
+            ),
+            note="the OCP optimises over piecewise-constant inputs, so the comparison is with "
+            "the ZOH form of (31) ((13) evaluated at t_k + T and held) in the OCP's "
+            "discretisation",
+        ),
+        Inequality(
+            "value.eq45",
+            "(44)-(45)",
+            "proof",
+            "Delta V_1 <= rhs of (45)",
+            "next",
+            lambda c: (c.q["dv1"], _b45(c, c.q["I_e"]), c.tol.value_atol),
+            applies=_CONT,
+            names_q=True,
+        ),
+        Inequality(
+            "value.eq47",
+            "(46)-(47), (12)",
+            "proof",
+            "Delta V_2 <= 1/2 e^{aT} (eps + r) int |e_dv|",
+            "next",
+            lambda c: (c.q["dv2"], _b47(c, c.q["I_e"]), c.tol.value_atol),
+            applies=_CONT,
+        ),
+        Inequality(
+            "value.eq45_zoh",
+            "(44)-(45)" + _AS_APPLIED,
+            "proof",
+            "Delta V_1 <= rhs of (45) with int |d_v - dhat_v(t_k)|",
+            "next",
+            lambda c: (c.q["dv1"], _b45(c, c.q["I_zoh"]), c.tol.value_atol),
+            applies=_HELD,
+            names_q=True,
+        ),
+        Inequality(
+            "value.eq47_zoh",
+            "(46)-(47)" + _AS_APPLIED,
+            "proof",
+            "Delta V_2 <= 1/2 e^{aT} (eps + r) int |d_v - dhat_v(t_k)|",
+            "next",
+            lambda c: (c.q["dv2"], _b47(c, c.q["I_zoh"]), c.tol.value_atol),
+            applies=_HELD,
+        ),
+        # inputs
+        Inequality(
+            "remark2.applied_in_U",
+            "Remark 2, (2), (30)",
+            "claim",
+            "the applied input u* - [dhat_v, 0] lies in U: |v|/a + |w|/b <= 1",
+            "now",
+            lambda c: (c.q["idx_applied"], 1.0, c.tol.input_atol),
+        ),
+        Inequality(
+            "ocp.tightened_26",
+            "(26)",
+            "proof",
+            "the solver's first input lies in the tightened set (26)",
+            "now",
+            lambda c: (c.q["idx26"], 1.0, c.tol.input_atol),
+        ),
+        # observers
+        Inequality(
+            "observer.within_varrho",
+            "Lemma 3 (1), Theorem 1",
+            "proof",
+            "max |e_dv| over [t_k, t_{k+1}] <= varrho",
+            "now",
+            lambda c: (
+                c.run.max_edv[: c.K],
+                c.varrho,
+                c.tol.edv_atol + c.tol.edv_rtol * c.varrho,
+            ),
+        ),
+    ]
+)
 
 
 @register("observer.bounds")
@@ -500,63 +421,59 @@ def _observer_bounds(c: MonitorContext) -> list[MonitorTrace]:
     return out
 
 
-# --------------------------------------------------------------------------- stronger claims
-@register("stronger.strict_decrease")
-def _strict_decrease(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "stronger.strict_decrease",
-        reference="(none: stronger than Theorem 2)",
-        kind="stronger",
-        statement="V decreases strictly at every step: V(t_{k+1}) < V(t_k)",
-        at="next",
-        lhs=c.q["dV"],
-        rhs=0.0,
-        tol=0.0,
-        strict=True,
-    )
-
-
-@register("stronger.dhat_within_varrho")
-def _dhat_within_varrho(c: MonitorContext) -> MonitorTrace:
-    return c.trace(
-        "stronger.dhat_within_varrho",
-        reference="(none: stronger than Remark 2)",
-        kind="stronger",
-        statement="|dhat_v(t_k)| <= varrho",
-        at="now",
-        lhs=np.abs(c.run.dhat[: c.K]),
-        rhs=c.varrho,
-        tol=c.tol.edv_atol,
-    )
-
-
-# --------------------------------------------------------------------------- the OCP's own view
-@register("candidate.ocp")
-def _candidate_ocp(c: MonitorContext) -> list[MonitorTrace] | None:
-    """With an OCP: the ZOH candidate in the OCP's own discretisation (feasible, not better)."""
-    if not c.has_ocp:
-        return None
-    q = c.q
-    return [
-        c.trace(
-            "candidate.ocp_feasible",
-            reference="(31), (26)-(28)",
-            kind="proof",
-            statement="the ZOH form of the candidate (31) satisfies the OCP's own constraints",
-            at="next",
-            lhs=-np.fmin(np.fmin(q["ocp_26"], q["ocp_27"]), q["ocp_28"]),
-            rhs=0.0,
-            tol=c.tol.state_atol,
+register_table(
+    [
+        # claims stronger than the theorems
+        Inequality(
+            "stronger.strict_decrease",
+            "(none: stronger than Theorem 2)",
+            "stronger",
+            "V decreases strictly at every step: V(t_{k+1}) < V(t_k)",
+            "next",
+            lambda c: (c.q["dV"], 0.0, 0.0),
+            strict=True,
         ),
-        c.trace(
+        Inequality(
+            "stronger.dhat_within_varrho",
+            "(none: stronger than Remark 2)",
+            "stronger",
+            "|dhat_v(t_k)| <= varrho",
+            "now",
+            lambda c: (np.abs(c.run.dhat[: c.K]), c.varrho, c.tol.edv_atol),
+        ),
+        # with an OCP: the ZOH candidate in the OCP's own discretisation (feasible, not better)
+        Inequality(
+            "candidate.ocp_feasible",
+            "(31), (26)-(28)",
+            "proof",
+            "the ZOH form of the candidate (31) satisfies the OCP's own constraints",
+            "next",
+            lambda c: (
+                (
+                    -np.fmin(np.fmin(c.q["ocp_26"], c.q["ocp_27"]), c.q["ocp_28"]),
+                    0.0,
+                    c.tol.state_atol,
+                )
+                if c.has_ocp
+                else None
+            ),
+        ),
+        Inequality(
             "candidate.ocp_optimality",
-            reference="(43)",
-            kind="proof",
-            statement="V(t_{k+1}) <= J_OCP(ZOH candidate): the solver found a point at least "
+            "(43)",
+            "proof",
+            "V(t_{k+1}) <= J_OCP(ZOH candidate): the solver found a point at least "
             "as good as the candidate in its own discretization",
-            at="next",
-            lhs=q["Vn"],
-            rhs=q["ocp_J"],
-            tol=c.tol.value_atol + c.tol.value_rtol * np.abs(q["ocp_J"]),
+            "next",
+            lambda c: (
+                (
+                    c.q["Vn"],
+                    c.q["ocp_J"],
+                    c.tol.value_atol + c.tol.value_rtol * np.abs(c.q["ocp_J"]),
+                )
+                if c.has_ocp
+                else None
+            ),
         ),
     ]
+)

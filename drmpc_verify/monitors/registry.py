@@ -1,16 +1,22 @@
 """The monitor registry: every monitor is one function of a :class:`MonitorContext`.
 
-Adding a monitor is one self-contained function plus its registration::
+Most monitors are one inequality ``lhs <= rhs`` (within ``tol``): adding one is a row of an
+:class:`Inequality` table, its statement and a function of the context returning its sides::
 
-    from drmpc_verify.monitors.registry import register
+    from drmpc_verify.monitors.registry import Inequality, register_table
 
-    @register("lemma3.eq36")
-    def _eq36(c):
-        return c.trace("lemma3.eq36", reference="Lemma 3, (36)", kind="proof",
-                       statement="||p(t_k+T|t_{k+1})|| <= r", at="next",
-                       lhs=c.q["p_kT"], rhs=c.r, tol=c.tol.state_atol)
+    register_table([
+        Inequality(
+            "example.terminal_r",
+            "Lemma 3, (36)",
+            "proof",
+            "the candidate ends within r",
+            "next",
+            lambda c: (c.q["p_end_c"], c.r, c.tol.state_atol),
+        ),
+    ])
 
-The function reads the per-step quantities computed once for the whole run
+Any other monitor is a function registered with :func:`register`.  A monitor reads the per-step quantities computed once for the whole run
 (:attr:`MonitorContext.q`, see :mod:`drmpc_verify.monitors.context`) or the run itself
 (:attr:`MonitorContext.run`), and returns one :class:`~drmpc_verify.monitors.records.MonitorTrace`,
 several, or ``None`` when it does not apply to the run.  Reports list the traces in
@@ -27,10 +33,19 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from collections.abc import Iterable
+
     from drmpc_verify.monitors.context import MonitorContext
     from drmpc_verify.monitors.records import MonitorTrace
 
-__all__ = ["DEFINITION_MODULES", "MonitorSpec", "register", "registered"]
+__all__ = [
+    "DEFINITION_MODULES",
+    "Inequality",
+    "MonitorSpec",
+    "register",
+    "register_table",
+    "registered",
+]
 
 #: Modules whose import registers monitors (in this order).
 DEFINITION_MODULES: tuple[str, ...] = (
@@ -62,6 +77,71 @@ def register(name: str) -> Callable[[MonitorFn], MonitorFn]:
         return fn
 
     return deco
+
+
+#: ``(lhs, rhs, tol)`` of an inequality on a run (arrays over the steps or scalars)
+Sides = tuple[Any, Any, Any]
+
+
+@dataclass(frozen=True, slots=True)
+class Inequality:
+    """One monitor that checks ``lhs <= rhs`` within ``tol`` at ``t_k`` or ``t_{k+1}``.
+
+    Attributes
+    ----------
+    name, reference, kind, statement : str
+        As in :class:`~drmpc_verify.monitors.records.MonitorTrace`.
+    at : {"now", "next"}
+        Evaluated at ``t_k`` or at ``t_{k+1}`` (:meth:`MonitorContext.trace`).
+    sides : callable
+        ``sides(c) -> (lhs, rhs, tol)`` from the context, or ``None`` when the monitor does
+        not apply to the run.
+    applies : tuple of str
+        The readings of the compensation (30) the inequality is derived for; under another
+        one its kind is ``"stronger"`` (empty: every reading).
+    names_q : bool
+        The statement ends with the reading of ``q`` in (44)-(49).
+    note : str
+    strict : bool
+    """
+
+    name: str
+    reference: str
+    kind: str
+    statement: str
+    at: str
+    sides: Callable[[MonitorContext], Sides | None]
+    applies: tuple[str, ...] = ()
+    names_q: bool = False
+    note: str = ""
+    strict: bool = False
+
+    def __call__(self, c: MonitorContext) -> MonitorTrace | None:
+        """The trace of this inequality on the run of ``c`` (None: does not apply)."""
+        sides = self.sides(c)
+        if sides is None:
+            return None
+        lhs, rhs, tol = sides
+        held_to = not self.applies or c.sc.reading.compensation in self.applies
+        statement = self.statement + (f" (q reading: {c.q_reading})" if self.names_q else "")
+        return c.trace(
+            self.name,
+            reference=self.reference,
+            kind=self.kind if held_to else "stronger",
+            statement=statement,
+            at=self.at,
+            lhs=lhs,
+            rhs=rhs,
+            tol=tol,
+            strict=self.strict,
+            note=self.note,
+        )
+
+
+def register_table(rows: Iterable[Inequality]) -> None:
+    """Register every row (in order) under its name."""
+    for row in rows:
+        register(row.name)(row)
 
 
 def registered() -> list[MonitorSpec]:

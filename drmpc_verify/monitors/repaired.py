@@ -38,13 +38,15 @@ observer tolerances (RK4 on ``e_dv``, quadrature of ``I_held``).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from drmpc_verify.monitors.bounds import bound_49, rate_sup_upper
-from drmpc_verify.monitors.registry import register
+from drmpc_verify.monitors.definitions import eaT
+from drmpc_verify.monitors.registry import Inequality, Sides, register, register_table
 
 if TYPE_CHECKING:
     from drmpc_verify.monitors.context import MonitorContext
@@ -60,104 +62,120 @@ def _held(c: MonitorContext) -> bool:
 
 
 def _apriori(c: MonitorContext) -> np.ndarray | None:
-    """``delta |e_dv(t_k)| + delta^2/2 sup|d_v'|`` per step (step 2), or None without a rate bound."""
-    D = rate_sup_upper(c.sc)
+    """``delta |e_dv(t_k)| + delta^2/2 sup|d_v'|`` per step (step 2) under held (30), or None
+    (another compensation, or no rate bound)."""
+    D = rate_sup_upper(c.sc) if _held(c) else None
     if D is None:
         return None
     d = c.sc.horizon.delta
     return d * np.abs(np.asarray(c.run.e_dv[: c.K], dtype=float)) + 0.5 * d * d * D
 
 
-@register("held.mismatch")
-def _mismatch(c: MonitorContext) -> MonitorTrace | None:
-    ib = _apriori(c) if _held(c) else None
-    if ib is None:
-        return None
-    return c.trace(
-        "held.mismatch",
-        reference="(34) under held (30), " + _REF + " step 2",
-        kind="repaired",
-        statement="int |d_v - dhat_v(t_k)| over [t_k, t_{k+1}] <= delta |e_dv(t_k)| + "
-        "delta^2/2 sup|d_v'|",
-        at="now",
-        lhs=c.q["I_zoh"],
-        rhs=ib,
-        tol=c.tol.edv_atol * c.sc.horizon.delta + c.tol.edv_rtol * ib,
-    )
-
-
-def _eaT(c: MonitorContext) -> float:
-    return math.exp(c.sc.robot.a * c.sc.horizon.T)
-
-
-@register("lemma3.1_held")
-def _l31_held(c: MonitorContext) -> MonitorTrace | None:
-    if not _held(c):
-        return None
-    return c.trace(
-        "lemma3.1_held",
-        reference="Lemma 3 (1), (34)-(36) under held (30)",
-        kind="repaired",
-        statement="e^{aT} int |d_v - dhat_v(t_k)| <= r - eps (the certified lemma3.1_held with "
-        "the measured mismatch)",
-        at="next",
-        lhs=_eaT(c) * c.q["I_zoh"],
-        rhs=c.r - c.eps,
-        tol=c.tol.state_atol,
-    )
-
-
-@register("lemma3.2_held")
-def _l32_held(c: MonitorContext) -> MonitorTrace | None:
-    if not _held(c):
-        return None
-    T, d = c.sc.horizon.T, c.sc.horizon.delta
-    return c.trace(
-        "lemma3.2_held",
-        reference="Lemma 3 (2), (37)-(40) under held (30)",
-        kind="repaired",
-        statement="e^{aT} int |d_v - dhat_v(t_k)| <= r delta/(T - delta) (the certified "
-        "lemma3.2_held with the measured mismatch)",
-        at="next",
-        lhs=_eaT(c) * c.q["I_zoh"],
-        rhs=c.r * d / (T - d),
-        tol=c.tol.state_atol,
-    )
-
-
 def _sigma(c: MonitorContext, I: np.ndarray) -> np.ndarray:
-    kw = {
-        "a": c.sc.robot.a,
-        "T": c.sc.horizon.T,
-        "delta": c.sc.horizon.delta,
-        "eps": c.eps,
-        "r": c.r,
-        "q2": c.q2,
-    }
+    """``sigma(I)`` of (49): its right-hand side without the stage cost."""
+    h = c.sc.horizon
+    kw = {"a": c.sc.robot.a, "T": h.T, "delta": h.delta, "eps": c.eps, "r": c.r, "q2": c.q2}
     return bound_49(I, np.zeros_like(I), **kw)
 
 
-@register("theorem2.held_eq49")
-def _eq49_held(c: MonitorContext) -> MonitorTrace | None:
-    ib = _apriori(c) if _held(c) else None
+def _pred(c: MonitorContext) -> np.ndarray | None:
+    """``I_pred = int |d_v - c|`` per step under predictive (30), else None."""
+    if c.sc.reading.compensation != "predictive" or c.run.I_res is None:
+        return None
+    return np.asarray(c.run.I_res[: c.K], dtype=float)
+
+
+def _mismatch_sides(c: MonitorContext) -> Sides | None:
+    ib = _apriori(c)
     if ib is None:
         return None
-    return c.trace(
-        "theorem2.held_eq49",
-        reference="(49) under held (30), " + _REF + " steps 9-11",
-        kind="repaired",
-        statement="V(t_{k+1}) - V(t_k) <= -int ||p*||_Q^2 + sigma(delta |e_dv(t_k)| + "
-        "delta^2/2 sup|d_v'|)",
-        at="next",
-        lhs=c.q["dV"],
-        rhs=-c.q["stage_q0"] + _sigma(c, ib),
-        tol=c.q["tol49"],
-    )
+    return c.q["I_zoh"], ib, c.tol.edv_atol * c.sc.horizon.delta + c.tol.edv_rtol * ib
+
+
+def _eq49_held_sides(c: MonitorContext) -> Sides | None:
+    ib = _apriori(c)
+    if ib is None:
+        return None
+    return c.q["dV"], -c.q["stage_q0"] + _sigma(c, ib), c.q["tol49"]
+
+
+def _pred_mismatch_sides(c: MonitorContext) -> Sides | None:
+    ip = _pred(c)
+    if ip is None:
+        return None
+    d = c.sc.horizon.delta
+    return ip, d * c.varrho, c.tol.edv_atol * d + c.tol.edv_rtol * d * c.varrho
+
+
+def _if_held(sides: Callable[[MonitorContext], Sides]) -> Callable[[MonitorContext], Sides | None]:
+    """``sides`` on a run under held (30), None on the others."""
+    return lambda c: sides(c) if _held(c) else None
+
+
+def _if_pred(
+    sides: Callable[[MonitorContext, np.ndarray], Sides],
+) -> Callable[[MonitorContext], Sides | None]:
+    """``sides(c, I_pred)`` on a run under predictive (30), None on the others."""
+
+    def fn(c: MonitorContext) -> Sides | None:
+        ip = _pred(c)
+        return None if ip is None else sides(c, ip)
+
+    return fn
+
+
+_MEASURED = " with the measured mismatch)"
+
+register_table(
+    [
+        Inequality(
+            "held.mismatch",
+            "(34) under held (30), " + _REF + " step 2",
+            "repaired",
+            "int |d_v - dhat_v(t_k)| over [t_k, t_{k+1}] <= delta |e_dv(t_k)| + "
+            "delta^2/2 sup|d_v'|",
+            "now",
+            _mismatch_sides,
+        ),
+        Inequality(
+            "lemma3.1_held",
+            "Lemma 3 (1), (34)-(36) under held (30)",
+            "repaired",
+            "e^{aT} int |d_v - dhat_v(t_k)| <= r - eps (the certified lemma3.1_held" + _MEASURED,
+            "next",
+            _if_held(lambda c: (eaT(c) * c.q["I_zoh"], c.r - c.eps, c.tol.state_atol)),
+        ),
+        Inequality(
+            "lemma3.2_held",
+            "Lemma 3 (2), (37)-(40) under held (30)",
+            "repaired",
+            "e^{aT} int |d_v - dhat_v(t_k)| <= r delta/(T - delta) (the certified "
+            "lemma3.2_held" + _MEASURED,
+            "next",
+            _if_held(
+                lambda c: (
+                    eaT(c) * c.q["I_zoh"],
+                    c.r * c.sc.horizon.delta / (c.sc.horizon.T - c.sc.horizon.delta),
+                    c.tol.state_atol,
+                )
+            ),
+        ),
+        Inequality(
+            "theorem2.held_eq49",
+            "(49) under held (30), " + _REF + " steps 9-11",
+            "repaired",
+            "V(t_{k+1}) - V(t_k) <= -int ||p*||_Q^2 + sigma(delta |e_dv(t_k)| + "
+            "delta^2/2 sup|d_v'|)",
+            "next",
+            _eq49_held_sides,
+        ),
+    ]
+)
 
 
 @register("theorem2.held_decrease")
 def _decrease(c: MonitorContext) -> MonitorTrace | None:
-    ib = _apriori(c) if _held(c) else None
+    ib = _apriori(c)
     if ib is None:
         return None
     from drmpc_verify.certify.held import radius
@@ -192,77 +210,46 @@ def _decrease(c: MonitorContext) -> MonitorTrace | None:
     )
 
 
-def _pred(c: MonitorContext) -> np.ndarray | None:
-    if c.sc.reading.compensation != "predictive" or c.run.I_res is None:
-        return None
-    return np.asarray(c.run.I_res[: c.K], dtype=float)
-
-
-@register("predictive.mismatch")
-def _pred_mismatch(c: MonitorContext) -> MonitorTrace | None:
-    ip = _pred(c)
-    if ip is None:
-        return None
-    d = c.sc.horizon.delta
-    return c.trace(
-        "predictive.mismatch",
-        reference="(34) under predictive (30), " + _REF + " step 13",
-        kind="repaired",
-        statement="int |d_v - C e^{W(tau - t_k)} dhat(t_k)| over [t_k, t_{k+1}] <= delta varrho",
-        at="now",
-        lhs=ip,
-        rhs=d * c.varrho,
-        tol=c.tol.edv_atol * d + c.tol.edv_rtol * d * c.varrho,
-    )
-
-
-@register("predictive.eq34")
-def _pred_eq34(c: MonitorContext) -> MonitorTrace | None:
-    ip = _pred(c)
-    if ip is None:
-        return None
-    return c.trace(
-        "predictive.eq34",
-        reference="Lemma 3, (34) under predictive (30)",
-        kind="repaired",
-        statement="||xi_f(t_{k+1}) - xi*_f(t_{k+1}|t_k)|| <= e^{a delta} int |d_v - c| "
-        "(c the predictive compensation)",
-        at="next",
-        lhs=c.q["gap34"],
-        rhs=math.exp(c.sc.robot.a * c.sc.horizon.delta) * ip,
-        tol=c.tol.state_atol,
-    )
-
-
-@register("predictive.eq35")
-def _pred_eq35(c: MonitorContext) -> MonitorTrace | None:
-    ip = _pred(c)
-    if ip is None:
-        return None
-    return c.trace(
-        "predictive.eq35",
-        reference="Lemma 3, (35) under predictive (30)",
-        kind="repaired",
-        statement="||p(t_k+T|t_{k+1})|| <= ||p*(t_k+T|t_k)|| + e^{aT} int |d_v - c|",
-        at="next",
-        lhs=c.q["p_kT"],
-        rhs=c.q["p_end_opt"] + _eaT(c) * ip,
-        tol=c.tol.state_atol,
-    )
-
-
-@register("predictive.eq49")
-def _pred_eq49(c: MonitorContext) -> MonitorTrace | None:
-    ip = _pred(c)
-    if ip is None:
-        return None
-    return c.trace(
-        "predictive.eq49",
-        reference="Theorem 2, (49) under predictive (30)",
-        kind="repaired",
-        statement="V(t_{k+1}) - V(t_k) <= rhs of (49) with int |d_v - c| in place of int |e_dv|",
-        at="next",
-        lhs=c.q["dV"],
-        rhs=-c.q["stage_q0"] + _sigma(c, ip),
-        tol=c.q["tol49"],
-    )
+register_table(
+    [
+        Inequality(
+            "predictive.mismatch",
+            "(34) under predictive (30), " + _REF + " step 13",
+            "repaired",
+            "int |d_v - C e^{W(tau - t_k)} dhat(t_k)| over [t_k, t_{k+1}] <= delta varrho",
+            "now",
+            _pred_mismatch_sides,
+        ),
+        Inequality(
+            "predictive.eq34",
+            "Lemma 3, (34) under predictive (30)",
+            "repaired",
+            "||xi_f(t_{k+1}) - xi*_f(t_{k+1}|t_k)|| <= e^{a delta} int |d_v - c| "
+            "(c the predictive compensation)",
+            "next",
+            _if_pred(
+                lambda c, ip: (
+                    c.q["gap34"],
+                    math.exp(c.sc.robot.a * c.sc.horizon.delta) * ip,
+                    c.tol.state_atol,
+                )
+            ),
+        ),
+        Inequality(
+            "predictive.eq35",
+            "Lemma 3, (35) under predictive (30)",
+            "repaired",
+            "||p(t_k+T|t_{k+1})|| <= ||p*(t_k+T|t_k)|| + e^{aT} int |d_v - c|",
+            "next",
+            _if_pred(lambda c, ip: (c.q["p_kT"], c.q["p_end_opt"] + eaT(c) * ip, c.tol.state_atol)),
+        ),
+        Inequality(
+            "predictive.eq49",
+            "Theorem 2, (49) under predictive (30)",
+            "repaired",
+            "V(t_{k+1}) - V(t_k) <= rhs of (49) with int |d_v - c| in place of int |e_dv|",
+            "next",
+            _if_pred(lambda c, ip: (c.q["dV"], -c.q["stage_q0"] + _sigma(c, ip), c.q["tol49"])),
+        ),
+    ]
+)
