@@ -9,16 +9,11 @@ import numpy as np
 
 from drmpc_verify.monitors.nominal import (
     TerminalRollout,
-    _err,
-    _ref,
     _ref_components,
     _zoh_state,
     cost_quadrature_batch,
-    rollout_terminal,
     rollout_terminal_batch,
-    rollout_zoh,
     rollout_zoh_batch,
-    stage_cost_exact,
     stage_cost_exact_batch,
 )
 from drmpc_verify.monitors.records import _ro
@@ -101,40 +96,23 @@ def candidate_31(
     Implements (31) and the constraints (26)-(28); (27) is evaluated at
     ``tau = t_{k+1} + j delta``, ``j = 1..N`` (it is unbounded at ``j = 0``).
     """
-    from drmpc_verify.paper.terminal import tightened_index
-
-    delta, T, N = sc.horizon.delta, sc.horizon.T, sc.horizon.N
-    rho = sc.robot.rho
-    u_prev = np.asarray(u_opt_prev, dtype=float).reshape(N, 2)
-    u_tail = u_prev[1:]
-    xi_tail = rollout_zoh(xi_next, u_tail, delta, rho)  # (N, 3): t_{k+1} .. t_k + T
-    t_kT = t_next + (N - 1) * delta
-    term = rollout_terminal(sc, xi_tail[-1], t_kT, delta, substeps=substeps)
-    ts = t_next + delta * np.arange(N)
-    p_tail, _ = _err(xi_tail, _ref(sc, ts))
-    p_norm = np.concatenate([np.linalg.norm(p_tail, axis=1), [float(np.linalg.norm(term.p[-1]))]])
-    rd = sc.reading.tightening
-    idx = tightened_index(np.vstack([u_tail, term.u]), sc.robot.a, rho, varrho, rd)
-    index_26 = float(np.max(idx))
-    j = np.arange(1, N + 1)
-    m27 = float(np.min(r * T / (j * delta) - p_norm[1:]))
-    m28 = float(eps - p_norm[-1])
-    u_zoh = np.vstack([u_tail, term.u[0]])
-    st = stage_cost_exact(sc, xi_next, u_tail, t_next) if N > 1 else np.zeros((2, 0))
-    cost = float(st[0].sum() + term.cost + 0.5 * float(term.p[-1] @ term.p[-1]))
+    N = sc.horizon.N
+    u_prev = np.asarray(u_opt_prev, dtype=float).reshape(1, N, 2)
+    kw = {"varrho": varrho, "eps": eps, "r": r, "substeps": substeps}
+    cb = candidates_31(sc, [xi_next], [t_next], u_prev, **kw)  # type: ignore[arg-type]
     return Candidate(
-        u_tail=_ro(u_tail),
-        xi_tail=_ro(xi_tail),
-        terminal=term,
-        u_zoh=_ro(u_zoh),
-        p_norm=_ro(p_norm),
-        index_26=index_26,
-        margin_26=1.0 - index_26,
-        margin_27=m27,
-        margin_28=m28,
-        p_at_kT=float(p_norm[-2]),
-        cost=cost,
-        cost_tail=_ro(st),
+        u_tail=_ro(u_prev[0, 1:]),
+        xi_tail=_ro(cb.xi_tail[0]),
+        terminal=TerminalRollout.row(cb.terminal, 0),
+        u_zoh=_ro(cb.u_zoh[0]),
+        p_norm=_ro(cb.p_norm[0]),
+        index_26=float(cb.index_26[0]),
+        margin_26=float(cb.margin_26[0]),
+        margin_27=float(cb.margin_27[0]),
+        margin_28=float(cb.margin_28[0]),
+        p_at_kT=float(cb.p_at_kT[0]),
+        cost=float(cb.cost[0]),
+        cost_tail=_ro(cb.cost_tail[0]),
     )
 
 
@@ -156,6 +134,12 @@ class CandidateBatch:
         The ZOH forms.
     cost_zoh_quadrature : (B,) ndarray
         :func:`drmpc_verify.monitors.nominal.cost_quadrature` of each ZOH form from ``xi_next``.
+    index_26 : (B,) ndarray
+    xi_tail : (B, N, 3) ndarray
+    p_norm : (B, N + 1) ndarray
+        As in :class:`Candidate`.
+    terminal : dict of str -> ndarray
+        :func:`drmpc_verify.monitors.nominal.rollout_terminal_batch` of the rows.
     """
 
     margin_26: np.ndarray
@@ -169,6 +153,10 @@ class CandidateBatch:
     terminal_p_end: np.ndarray
     u_zoh: np.ndarray
     cost_zoh_quadrature: np.ndarray
+    index_26: np.ndarray
+    xi_tail: np.ndarray
+    p_norm: np.ndarray
+    terminal: dict[str, np.ndarray]
 
 
 def candidates_31(
@@ -205,46 +193,32 @@ def candidates_31(
     Implements (31) and the constraints (26)-(28), as :func:`candidate_31`, with the same
     floating-point operations per row.
     """
-    from drmpc_verify.paper.terminal import tightened_index
-
-    delta, T, N = sc.horizon.delta, sc.horizon.T, sc.horizon.N
-    rho = sc.robot.rho
+    delta, N = sc.horizon.delta, sc.horizon.N
     xn = np.asarray(xi_next, dtype=float).reshape(-1, 3)
     tn = np.asarray(t_next, dtype=float).reshape(-1)
-    u_prev = np.asarray(u_opt_prev, dtype=float).reshape(xn.shape[0], N, 2)
-    B = xn.shape[0]
-    u_tail = u_prev[:, 1:]
-    xi_tail = rollout_zoh_batch(xn, u_tail, delta, rho)  # (B, N, 3): t_{k+1} .. t_k + T
+    u_tail = np.asarray(u_opt_prev, dtype=float).reshape(xn.shape[0], N, 2)[:, 1:]
+    # (31): the tail of the optimum from xi_f(t_{k+1}), then (13) for one interval
+    xi_tail = rollout_zoh_batch(xn, u_tail, delta, sc.robot.rho)  # (B, N, 3): t_{k+1} .. t_k + T
     term = rollout_terminal_batch(
         sc, xi_tail[:, -1], tn + (N - 1) * delta, delta, substeps=substeps
     )
-    ts = tn[:, None] + delta * np.arange(N)[None, :]
-    rx, ry, _ = _ref_components(sc, ts)
-    c, sn = np.cos(xi_tail[..., 2]), np.sin(xi_tail[..., 2])
-    dx, dy = rx - xi_tail[..., 0], ry - xi_tail[..., 1]
-    p_tail = np.stack([c * dx + sn * dy, -sn * dx + c * dy], axis=-1)
-    pe = term["p"][:, -1]
-    p_norm = np.concatenate(
-        [np.linalg.norm(p_tail, axis=-1), np.linalg.norm(pe, axis=-1)[:, None]], axis=1
-    )
+    p_norm = _error_norms(sc, xi_tail, tn, term["p"][:, -1])
+    # (26)-(28) on it
     u_all = np.concatenate([u_tail, term["u"]], axis=1)
-    idx = tightened_index(u_all, sc.robot.a, rho, varrho, sc.reading.tightening)
+    index_26 = np.max(_tightened(sc, u_all, varrho), axis=1)
     j = np.arange(1, N + 1)
-    m27 = np.min(r * T / (j * delta) - p_norm[:, 1:], axis=1)
+    m27 = np.min(r * sc.horizon.T / (j * delta) - p_norm[:, 1:], axis=1)
+    # its exact cost (10), and the OCP's quadrature of its ZOH form
     u_zoh = np.concatenate([u_tail, term["u"][:, :1]], axis=1)
     if N > 1:
         st = stage_cost_exact_batch(sc, xi_tail, u_tail, tn, ref_tail)
     else:
-        st = np.zeros((B, 2, 0))
+        st = np.zeros((xn.shape[0], 2, 0))
+    pe = term["p"][:, -1]
     cost = st[:, 0].sum(axis=1) + term["cost"] + 0.5 * (pe * pe).sum(axis=1)
-    # the ZOH form's rollout: the tail's, then (13) at t_k + T held for one interval
-    last = _zoh_state(xi_tail[:, -1], u_zoh[:, -1, 0], u_zoh[:, -1, 1], delta, rho)
-    xs_zoh = np.concatenate([xi_tail, last[:, None, :]], axis=1)
-    Jq = cost_quadrature_batch(
-        sc, xs_zoh, u_zoh, tn, quadrature=quadrature, substeps=quadrature_substeps
-    )
+    Jq = _zoh_quadrature(sc, xi_tail, u_zoh, tn, quadrature, quadrature_substeps)
     return CandidateBatch(
-        margin_26=1.0 - np.max(idx, axis=1),
+        margin_26=1.0 - index_26,
         margin_27=m27,
         margin_28=eps - p_norm[:, -1],
         p_at_kT=p_norm[:, -2],
@@ -255,4 +229,46 @@ def candidates_31(
         terminal_p_end=pe,
         u_zoh=u_zoh,
         cost_zoh_quadrature=Jq,
+        index_26=index_26,
+        xi_tail=xi_tail,
+        p_norm=p_norm,
+        terminal=term,
     )
+
+
+def _tightened(sc: Scenario, u: np.ndarray, varrho: float) -> np.ndarray:
+    """The index of the tightened input set (26) of every input."""
+    from drmpc_verify.paper.terminal import tightened_index
+
+    return tightened_index(u, sc.robot.a, sc.robot.rho, varrho, sc.reading.tightening)
+
+
+def _error_norms(
+    sc: Scenario, xi_tail: np.ndarray, tn: np.ndarray, p_end: np.ndarray
+) -> np.ndarray:
+    """``||p(t_{k+1} + j delta | t_{k+1})||``, ``j = 0..N`` (B, N + 1): the tail's errors (4)-(5)
+    at its nodes, then the terminal piece's at its end ``p_end`` (B, 2)."""
+    N = xi_tail.shape[1]
+    rx, ry, _ = _ref_components(sc, tn[:, None] + sc.horizon.delta * np.arange(N)[None, :])
+    c, sn = np.cos(xi_tail[..., 2]), np.sin(xi_tail[..., 2])
+    dx, dy = rx - xi_tail[..., 0], ry - xi_tail[..., 1]
+    p_tail = np.stack([c * dx + sn * dy, -sn * dx + c * dy], axis=-1)
+    return np.concatenate(
+        [np.linalg.norm(p_tail, axis=-1), np.linalg.norm(p_end, axis=-1)[:, None]], axis=1
+    )
+
+
+def _zoh_quadrature(
+    sc: Scenario,
+    xi_tail: np.ndarray,
+    u_zoh: np.ndarray,
+    tn: np.ndarray,
+    quadrature: str,
+    substeps: int,
+) -> np.ndarray:
+    """The OCP's quadrature of (10) for the ZOH forms (B,): their rollout is the tail's, then
+    (13) evaluated at ``t_k + T`` and held for one interval."""
+    delta, rho = sc.horizon.delta, sc.robot.rho
+    last = _zoh_state(xi_tail[:, -1], u_zoh[:, -1, 0], u_zoh[:, -1, 1], delta, rho)
+    xs_zoh = np.concatenate([xi_tail, last[:, None, :]], axis=1)
+    return cost_quadrature_batch(sc, xs_zoh, u_zoh, tn, quadrature=quadrature, substeps=substeps)

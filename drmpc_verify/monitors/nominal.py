@@ -122,30 +122,10 @@ def stage_cost_exact(
     paper's time scales).  ``xs`` (the rollout of ``u_seq``) may be passed to
     avoid recomputing it.
     """
-    delta = sc.horizon.delta
-    rho = sc.robot.rho
-    vr = sc.reference.vr
-    Q = np.asarray(sc.weights.Q, dtype=float)
-    P = np.asarray(sc.weights.P, dtype=float)
     u = np.asarray(u_seq, dtype=float).reshape(-1, 2)
     if xs is None:
-        xs = rollout_zoh(xi_start, u, delta, rho)
-    s = 0.5 * delta * (_GL_NODES + 1.0)  # (5,)
-    wq = 0.5 * delta * _GL_WEIGHTS
-    n = u.shape[0]
-    # states at nodes: (n, 5, 3)
-    xin = _zoh_state(xs[:-1, None, :], u[:, 0:1], u[:, 1:2], s[None, :], rho)
-    tn = t_start + delta * np.arange(n)[:, None] + s[None, :]
-    xr = _ref(sc, tn.reshape(-1))
-    p, th = _err(xin.reshape(-1, 3), xr)
-    vv = np.repeat(u[:, 0], s.size)
-    ww = np.repeat(u[:, 1], s.size)
-    urf = np.stack([-vv + vr * np.cos(th), -rho * ww + vr * np.sin(th)], axis=1)
-    lq = (p * p) @ Q
-    lp = (urf * urf) @ P
-    total = ((lq + lp).reshape(n, -1) * wq[None, :]).sum(axis=1)
-    qpart = (lq.reshape(n, -1) * wq[None, :]).sum(axis=1)
-    return np.stack([total, qpart])
+        xs = rollout_zoh(xi_start, u, sc.horizon.delta, sc.robot.rho)
+    return stage_cost_exact_batch(sc, xs[None], u[None], [t_start])[0]
 
 
 def cost_exact(sc: Scenario, xi_start: Any, u_seq: Any, t_start: float) -> float:
@@ -174,28 +154,12 @@ def cost_quadrature(
     cost of an input sequence that the OCP did not evaluate (the ZOH form of the
     candidate (31)) can be compared with its ``V = J*``.
     """
-    delta, rho, vr = sc.horizon.delta, sc.robot.rho, sc.reference.vr
-    Q = np.asarray(sc.weights.Q, dtype=float)
-    P = np.asarray(sc.weights.P, dtype=float)
     u = np.asarray(u_seq, dtype=float).reshape(-1, 2)
-    n = u.shape[0]
-    M = int(substeps)
-    h = delta / M
-    if quadrature == "trapezoid":
-        w = np.array([h / 2] + [h] * (M - 1) + [h / 2])
-    else:
-        w = np.array([h / 3 * (1 if i in (0, M) else (4 if i % 2 else 2)) for i in range(M + 1)])
-    xs = rollout_zoh(xi_start, u, delta, rho)
-    s_ = h * np.arange(M + 1)
-    xin = _zoh_state(xs[:-1, None, :], u[:, 0:1], u[:, 1:2], s_[None, :], rho)
-    tn = t_start + delta * np.arange(n)[:, None] + s_[None, :]
-    p, th = _err(xin.reshape(-1, 3), _ref(sc, tn.reshape(-1)))
-    vv = np.repeat(u[:, 0], M + 1)
-    ww = np.repeat(u[:, 1], M + 1)
-    urf = np.stack([-vv + vr * np.cos(th), -rho * ww + vr * np.sin(th)], axis=1)
-    L = ((p * p) @ Q + (urf * urf) @ P).reshape(n, M + 1)
-    pT, _ = _err(xs[-1], _ref(sc, t_start + delta * n))
-    return float((L * w[None, :]).sum() + 0.5 * float(pT[0] @ pT[0]))
+    xs = rollout_zoh(xi_start, u, sc.horizon.delta, sc.robot.rho)
+    J = cost_quadrature_batch(
+        sc, xs[None], u[None], [t_start], quadrature=quadrature, substeps=substeps
+    )
+    return float(J[0])
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -214,6 +178,18 @@ class TerminalRollout:
     cost: float
     cost_q: float
 
+    @classmethod
+    def row(cls, batch: dict[str, np.ndarray], i: int) -> TerminalRollout:
+        """Row ``i`` of :func:`rollout_terminal_batch`'s arrays."""
+        return cls(
+            t=_ro(batch["t"][i]),
+            xi=_ro(batch["xi"][i]),
+            u=_ro(batch["u"][i]),
+            p=_ro(batch["p"][i]),
+            cost=float(batch["cost"][i]),
+            cost_q=float(batch["cost_q"][i]),
+        )
+
 
 def rollout_terminal(
     sc: Scenario,
@@ -231,83 +207,8 @@ def rollout_terminal(
     ``w = (k2 y + vr sin theta)/rho`` evaluated continuously (classical RK4,
     ``substeps`` steps per interval).
     """
-    from drmpc_verify.paper.terminal import terminal_control
-
-    k1, k2 = sc.terminal.k1, sc.terminal.k2
-    vr, wr = sc.reference.vr, sc.reference.wr
-    rho = sc.robot.rho
-    Q = np.asarray(sc.weights.Q, dtype=float)
-    P = np.asarray(sc.weights.P, dtype=float)
-    pose0 = sc.reference.pose0
-    T = sc.horizon.delta if duration is None else float(duration)
-    m = max(2, int(substeps))
-    if m % 2:
-        m += 1
-    h = T / m
-
-    xr0, yr0, thr0 = (float(v) for v in sc.reference.pose0)
-
-    def ref(t: float) -> tuple[float, float, float]:
-        # closed form of (1), as drmpc_verify.paper.kinematics.reference_pose, for one scalar t
-        z = 0.5 * wr * t
-        S = t * ((1.0 - z * z / 6.0) if abs(z) < 1e-8 else math.sin(z) / z)
-        m = thr0 + z
-        return xr0 + vr * S * math.cos(m), yr0 + vr * S * math.sin(m), thr0 + wr * t
-
-    def ctrl(x: float, y: float, th_f: float, t: float) -> tuple[float, float, float, float, float]:
-        xr, yr, thr = ref(t)
-        c, s = math.cos(th_f), math.sin(th_f)
-        dx, dy = xr - x, yr - y
-        px, py = c * dx + s * dy, -s * dx + c * dy
-        th = thr - th_f
-        # (13), as drmpc_verify.paper.terminal.terminal_control
-        v = k1 * px + vr * math.cos(th)
-        w = (k2 * py + vr * math.sin(th)) / rho
-        return v, w, px, py, th
-
-    def f(x: float, y: float, th_f: float, t: float) -> tuple[float, float, float]:
-        v, w, _, _, _ = ctrl(x, y, th_f, t)
-        c, s = math.cos(th_f), math.sin(th_f)
-        return v * c - rho * w * s, v * s + rho * w * c, w
-
-    del pose0, terminal_control
-    ts = t_start + h * np.arange(m + 1)
-    xs = np.empty((m + 1, 3))
-    X = [float(v) for v in np.asarray(xi_start, dtype=float).reshape(3)]
-    xs[0] = X
-    for i in range(m):
-        t = float(ts[i])
-        a1 = f(X[0], X[1], X[2], t)
-        a2 = f(X[0] + 0.5 * h * a1[0], X[1] + 0.5 * h * a1[1], X[2] + 0.5 * h * a1[2], t + 0.5 * h)
-        a3 = f(X[0] + 0.5 * h * a2[0], X[1] + 0.5 * h * a2[1], X[2] + 0.5 * h * a2[2], t + 0.5 * h)
-        a4 = f(X[0] + h * a3[0], X[1] + h * a3[1], X[2] + h * a3[2], t + h)
-        X = [X[q] + h / 6.0 * (a1[q] + 2 * a2[q] + 2 * a3[q] + a4[q]) for q in range(3)]
-        xs[i + 1] = X
-    us = np.empty((m + 1, 2))
-    ps = np.empty((m + 1, 2))
-    lq = np.empty(m + 1)
-    lt = np.empty(m + 1)
-    Q1, Q2 = float(Q[0]), float(Q[1])
-    P1, P2 = float(P[0]), float(P[1])
-    for i in range(m + 1):
-        v, w, px, py, th = ctrl(xs[i, 0], xs[i, 1], xs[i, 2], float(ts[i]))
-        us[i] = (v, w)
-        ps[i] = (px, py)
-        e1, e2 = -v + vr * math.cos(th), -rho * w + vr * math.sin(th)
-        lq[i] = Q1 * px * px + Q2 * py * py
-        lt[i] = lq[i] + P1 * e1 * e1 + P2 * e2 * e2
-    wsimp = np.ones(m + 1)
-    wsimp[1:-1:2] = 4.0
-    wsimp[2:-1:2] = 2.0
-    wsimp *= h / 3.0
-    return TerminalRollout(
-        t=_ro(ts),
-        xi=_ro(xs),
-        u=_ro(us),
-        p=_ro(ps),
-        cost=float(wsimp @ lt),
-        cost_q=float(wsimp @ lq),
-    )
+    d = rollout_terminal_batch(sc, [xi_start], [t_start], duration, substeps=substeps)
+    return TerminalRollout.row(d, 0)
 
 
 # --------------------------------------------------------------------------- batched over steps
@@ -563,6 +464,14 @@ def stage_cost_exact_batch(
     return out
 
 
+def _ocp_weights(quadrature: str, M: int, h: float) -> np.ndarray:
+    """Weights of the OCP's composite rule on ``M`` sub-intervals of length ``h``
+    (:mod:`drmpc_verify.mpc.transcription`): trapezoid, or Simpson (``M`` even)."""
+    if quadrature == "trapezoid":
+        return np.array([h / 2] + [h] * (M - 1) + [h / 2])
+    return np.array([h / 3 * (1 if i in (0, M) else (4 if i % 2 else 2)) for i in range(M + 1)])
+
+
 def cost_quadrature_batch(
     sc: Scenario,
     xs: Any,
@@ -583,10 +492,7 @@ def cost_quadrature_batch(
     B, n = u.shape[:2]
     M = int(substeps)
     h = delta / M
-    if quadrature == "trapezoid":
-        w = np.array([h / 2] + [h] * (M - 1) + [h / 2])
-    else:
-        w = np.array([h / 3 * (1 if i in (0, M) else (4 if i % 2 else 2)) for i in range(M + 1)])
+    w = _ocp_weights(quadrature, M, h)
     s_ = h * np.arange(M + 1)
     out = np.empty(B)
     for a in range(0, B, _CHUNK):
@@ -616,64 +522,23 @@ def rollout_terminal_batch(
 
     Notes
     -----
-    Implements (13) in closed loop with (7) (classical RK4), as :func:`rollout_terminal`.
+    Implements (13) in closed loop with (7) (classical RK4, ``substeps`` steps rounded up to
+    an even number, Simpson's rule for the cost on the RK4 grid).
     """
-    k1, k2 = sc.terminal.k1, sc.terminal.k2
-    vr, wr = sc.reference.vr, sc.reference.wr
-    rho = sc.robot.rho
-    Q = np.asarray(sc.weights.Q, dtype=float)
-    P = np.asarray(sc.weights.P, dtype=float)
+    law = _TerminalLaw(sc)
     T = sc.horizon.delta if duration is None else float(duration)
     m = max(2, int(substeps))
     if m % 2:
         m += 1
     h = T / m
-    xr0, yr0, thr0 = (float(v) for v in sc.reference.pose0)
     X0 = np.asarray(xi_start, dtype=float).reshape(-1, 3)
-    ts0 = np.asarray(t_start, dtype=float).reshape(-1)
-
-    def ref(t: Any) -> tuple[Any, Any, Any]:
-        z = 0.5 * wr * t
-        small = np.abs(z) < 1e-8
-        S = t * np.where(small, 1.0 - z * z / 6.0, np.sin(z) / np.where(small, 1.0, z))
-        mm = thr0 + z
-        return xr0 + vr * S * np.cos(mm), yr0 + vr * S * np.sin(mm), thr0 + wr * t
-
-    def ctrl(x: Any, y: Any, th_f: Any, r: Any, cs: Any = None) -> tuple[Any, Any, Any, Any, Any]:
-        xr, yr, thr = r
-        c, s = (np.cos(th_f), np.sin(th_f)) if cs is None else cs
-        dx, dy = xr - x, yr - y
-        px, py = c * dx + s * dy, -s * dx + c * dy
-        th = thr - th_f
-        v = k1 * px + vr * np.cos(th)
-        w = (k2 * py + vr * np.sin(th)) / rho
-        return v, w, px, py, th
-
-    def f(x: Any, y: Any, th_f: Any, r: Any) -> tuple[Any, Any, Any]:
-        c, s = np.cos(th_f), np.sin(th_f)  # once for the control law and the kinematics
-        v, w, _, _, _ = ctrl(x, y, th_f, r, (c, s))
-        return v * c - rho * w * s, v * s + rho * w * c, w
-
-    ts = ts0[:, None] + h * np.arange(m + 1)[None, :]
-    xs = np.empty((X0.shape[0], m + 1, 3))
-    xs[:, 0] = X0
-    X = [X0[:, 0], X0[:, 1], X0[:, 2]]
+    ts = np.asarray(t_start, dtype=float).reshape(-1)[:, None] + h * np.arange(m + 1)[None, :]
     # the reference at the RK4 nodes, each evaluated once (the stage at t + h/2 twice before)
-    r_nodes = ref(ts)
-    r_mid = ref(ts[:, :-1] + 0.5 * h)
-    r_end = ref(ts[:, :-1] + h)
-    for i in range(m):
-        r0 = tuple(a[:, i] for a in r_nodes)
-        rm = tuple(a[:, i] for a in r_mid)
-        a1 = f(X[0], X[1], X[2], r0)
-        a2 = f(X[0] + 0.5 * h * a1[0], X[1] + 0.5 * h * a1[1], X[2] + 0.5 * h * a1[2], rm)
-        a3 = f(X[0] + 0.5 * h * a2[0], X[1] + 0.5 * h * a2[1], X[2] + 0.5 * h * a2[2], rm)
-        a4 = f(X[0] + h * a3[0], X[1] + h * a3[1], X[2] + h * a3[2], tuple(a[:, i] for a in r_end))
-        X = [X[q] + h / 6.0 * (a1[q] + 2 * a2[q] + 2 * a3[q] + a4[q]) for q in range(3)]
-        for q in range(3):
-            xs[:, i + 1, q] = X[q]
-    v, w, px, py, th = ctrl(xs[..., 0], xs[..., 1], xs[..., 2], r_nodes)
-    e1, e2 = -v + vr * np.cos(th), -rho * w + vr * np.sin(th)
+    r_nodes = law.ref(ts)
+    xs = _rk4_terminal(law, X0, h, r_nodes, law.ref(ts[:, :-1] + 0.5 * h), law.ref(ts[:, :-1] + h))
+    v, w, px, py, th = law.ctrl(xs[..., 0], xs[..., 1], xs[..., 2], r_nodes)
+    Q, P = sc.weights.Q, sc.weights.P
+    e1, e2 = -v + law.vr * np.cos(th), -law.rho * w + law.vr * np.sin(th)
     lq = Q[0] * px * px + Q[1] * py * py
     lt = lq + P[0] * e1 * e1 + P[1] * e2 * e2
     wsimp = np.ones(m + 1)
@@ -688,3 +553,67 @@ def rollout_terminal_batch(
         "cost": lt @ wsimp,
         "cost_q": lq @ wsimp,
     }
+
+
+Ref3 = tuple[Any, Any, Any]
+
+
+class _TerminalLaw:
+    """The terminal controller (13) on the nominal model (7) for one scenario, on arrays."""
+
+    def __init__(self, sc: Scenario) -> None:
+        self.k1, self.k2 = sc.terminal.k1, sc.terminal.k2
+        self.vr, self.wr = sc.reference.vr, sc.reference.wr
+        self.rho = sc.robot.rho
+        self.pose0 = tuple(float(v) for v in sc.reference.pose0)
+
+    def ref(self, t: Any) -> Ref3:
+        """The reference pose (1) in closed form at the times ``t``."""
+        xr0, yr0, thr0 = self.pose0
+        vr, wr = self.vr, self.wr
+        z = 0.5 * wr * t
+        small = np.abs(z) < 1e-8
+        S = t * np.where(small, 1.0 - z * z / 6.0, np.sin(z) / np.where(small, 1.0, z))
+        mm = thr0 + z
+        return xr0 + vr * S * np.cos(mm), yr0 + vr * S * np.sin(mm), thr0 + wr * t
+
+    def ctrl(self, x: Any, y: Any, th_f: Any, r: Ref3, cs: Any = None) -> tuple[Any, ...]:
+        """``(v, w, p_x, p_y, theta_rf)``: (13) at the follower pose against the reference
+        ``r``; ``cs`` the cosine and sine of ``th_f`` when known."""
+        xr, yr, thr = r
+        c, s = (np.cos(th_f), np.sin(th_f)) if cs is None else cs
+        dx, dy = xr - x, yr - y
+        px, py = c * dx + s * dy, -s * dx + c * dy
+        th = thr - th_f
+        v = self.k1 * px + self.vr * np.cos(th)
+        w = (self.k2 * py + self.vr * np.sin(th)) / self.rho
+        return v, w, px, py, th
+
+    def f(self, x: Any, y: Any, th_f: Any, r: Ref3) -> tuple[Any, Any, Any]:
+        """The right-hand side of (7) under (13)."""
+        c, s = np.cos(th_f), np.sin(th_f)  # once for the control law and the kinematics
+        v, w, _, _, _ = self.ctrl(x, y, th_f, r, (c, s))
+        rho = self.rho
+        return v * c - rho * w * s, v * s + rho * w * c, w
+
+
+def _rk4_terminal(
+    law: _TerminalLaw, X0: np.ndarray, h: float, r_nodes: Ref3, r_mid: Ref3, r_end: Ref3
+) -> np.ndarray:
+    """Classical RK4 of (7) under (13) from every row of ``X0`` (B, 3), with the reference at
+    the grid nodes, the midpoints and the ends of the steps; returns (B, m+1, 3)."""
+    m = r_mid[0].shape[1]
+    xs = np.empty((X0.shape[0], m + 1, 3))
+    xs[:, 0] = X0
+    X = [X0[:, 0], X0[:, 1], X0[:, 2]]
+    f = law.f
+    for i in range(m):
+        rm = tuple(a[:, i] for a in r_mid)
+        a1 = f(X[0], X[1], X[2], tuple(a[:, i] for a in r_nodes))
+        a2 = f(X[0] + 0.5 * h * a1[0], X[1] + 0.5 * h * a1[1], X[2] + 0.5 * h * a1[2], rm)
+        a3 = f(X[0] + 0.5 * h * a2[0], X[1] + 0.5 * h * a2[1], X[2] + 0.5 * h * a2[2], rm)
+        a4 = f(X[0] + h * a3[0], X[1] + h * a3[1], X[2] + h * a3[2], tuple(a[:, i] for a in r_end))
+        X = [X[q] + h / 6.0 * (a1[q] + 2 * a2[q] + 2 * a3[q] + a4[q]) for q in range(3)]
+        for q in range(3):
+            xs[:, i + 1, q] = X[q]
+    return xs
