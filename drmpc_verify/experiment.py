@@ -87,25 +87,17 @@ def run_experiment(
         simulate = sim_simulate
     scs = {n: preset(n) for n in PRESETS}
     dur = float(duration) if duration else scs[PRESETS[0]].simulation.duration
-    runs: dict[str, dict[int, Any]] = {}
-    no_noise, paper = {}, {}
+    tables: dict[str, dict[str, Any]] = {"runs": {}, "no_noise": {}, "paper": {}}
     for n, sc in scs.items():
-        runs[n] = {
+        tables["runs"][n] = {
             s: simulate(sc.replace({"implementation.seed": s}), duration=dur) for s in range(seeds)
         }
-        no_noise[n] = simulate(
+        tables["no_noise"][n] = simulate(
             sc.replace({"implementation.noise.std": [0.0, 0.0, 0.0]}), duration=dur
         )
         if paper_reference:
-            paper[n] = simulate(preset(n.replace("experiment-", "")), duration=dur)
-    return ExperimentRuns(
-        seeds=list(range(seeds)),
-        duration=dur,
-        scenarios=scs,
-        runs=runs,
-        no_noise=no_noise,
-        paper=paper,
-    )
+            tables["paper"][n] = simulate(preset(n.replace("experiment-", "")), duration=dur)
+    return ExperimentRuns(seeds=list(range(seeds)), duration=dur, scenarios=scs, **tables)
 
 
 def _mm(x: list[float]) -> str:
@@ -116,14 +108,21 @@ def _mm(x: list[float]) -> str:
 def sec6b_claims(ex: ExperimentRuns) -> list[dict[str, Any]]:
     """The two claims of Sec. VI-B as audit rows (``claim``, ``where``, ``evidence``,
     ``verdict``, ``readings``); the criteria are in the module docstring."""
+    return [_claim_dob19_better(ex), _claim_noise_floor(ex)]
+
+
+#: What every row of :func:`sec6b_claims` says about the E-puck values.
+_INPUTS = (
+    "E-puck values are inputs chosen by the toolkit (the paper prints none): "
+    "drmpc_verify.implementation.EPUCK_IMPLEMENTATION"
+)
+
+
+def _claim_dob19_better(ex: ExperimentRuns) -> dict[str, Any]:
+    """Claim 1 of Sec. VI-B (Figs. 12-13): DOB (19) tracks better than DOB (14), per seed."""
     d14, d19 = PRESETS
     T = ex.duration
     w0 = T / 3
-    inputs = (
-        "E-puck values are inputs chosen by the toolkit (the paper prints none): "
-        "drmpc_verify.implementation.EPUCK_IMPLEMENTATION"
-    )
-    out = []
     stopped = [
         f"{n} seed {s}"
         for n in PRESETS
@@ -144,58 +143,59 @@ def sec6b_claims(ex: ExperimentRuns) -> list[dict[str, Any]]:
             f"seed {s}": ("reproduced" if b else "refuted")
             for s, b in zip(ex.seeds, better, strict=True)
         }
-    out.append(
-        {
-            "claim": "Sec. VI-B: on the E-puck, the tracking with DOB (19) is better than with DOB (14)",
-            "where": "Sec. VI-B, Figs. 12-13",
-            "evidence": (
-                f"RMS of ||p_rf|| over t ∈ [{w0:g}, {T:g}] s, {len(ex.seeds)} seeds (same noise "
-                f"per seed): DOB (14) {_mm(r14)}; DOB (19) {_mm(r19)}; ratio (19)/(14) per seed "
-                + ", ".join(f"{x:.3f}" for x in ratio)
-                + (
-                    f". Without effects (the paper's loop): DOB (14) "
-                    f"{1e3 * rms_window(ex.paper[d14], w0):.3f} mm, DOB (19) "
-                    f"{1e3 * rms_window(ex.paper[d19], w0):.3f} mm. "
-                    if ex.paper
-                    else ". "
-                )
-                + (f"Runs that stopped: {', '.join(stopped)}. " if stopped else "")
-                + inputs
-            ),
-            "verdict": v,
-            "readings": rd or {},
-        }
-    )
-    w1 = 2 * T / 3
+    return {
+        "claim": "Sec. VI-B: on the E-puck, the tracking with DOB (19) is better than with DOB (14)",
+        "where": "Sec. VI-B, Figs. 12-13",
+        "evidence": (
+            f"RMS of ||p_rf|| over t ∈ [{w0:g}, {T:g}] s, {len(ex.seeds)} seeds (same noise "
+            f"per seed): DOB (14) {_mm(r14)}; DOB (19) {_mm(r19)}; ratio (19)/(14) per seed "
+            + ", ".join(f"{x:.3f}" for x in ratio)
+            + (
+                f". Without effects (the paper's loop): DOB (14) "
+                f"{1e3 * rms_window(ex.paper[d14], w0):.3f} mm, DOB (19) "
+                f"{1e3 * rms_window(ex.paper[d19], w0):.3f} mm. "
+                if ex.paper
+                else ". "
+            )
+            + (f"Runs that stopped: {', '.join(stopped)}. " if stopped else "")
+            + _INPUTS
+        ),
+        "verdict": v,
+        "readings": rd or {},
+    }
+
+
+def _claim_noise_floor(ex: ExperimentRuns) -> dict[str, Any]:
+    """Claim 2 of Sec. VI-B (Fig. 13): with DOB (19) the error keeps a floor set by the noise."""
+    d19 = PRESETS[1]
+    T = ex.duration
+    w0, w1 = T / 3, 2 * T / 3
     floor = [rms_window(ex.runs[d19][s], w1) for s in ex.seeds]
     middle = [rms_window(ex.runs[d19][s], w0, w1) for s in ex.seeds]
     quiet = rms_window(ex.no_noise[d19], w1)
     persists = all(f >= 0.5 * m for f, m in zip(floor, middle, strict=True))
     caused = all(f >= 2.0 * quiet for f in floor)
-    out.append(
-        {
-            "claim": "Sec. VI-B: with DOB (19) the tracking error cannot converge to zero, because "
-            "of the noise of the positioning system",
-            "where": "Sec. VI-B, Fig. 13",
-            "evidence": (
-                f"DOB (19), RMS of ||p_rf|| over the last third [{w1:g}, {T:g}] s: {_mm(floor)} "
-                f"(middle third: {_mm(middle)}: the error "
-                + ("does not decay" if persists else "still decays")
-                + f"); the same implementation without the pose noise: {1e3 * quiet:.4f} mm "
-                + (
-                    "(at most half the floor: the noise explains most of it)"
-                    if caused
-                    else "(more than half the floor: the noise is not the main cause)"
-                )
-                + (
-                    f"; the paper's loop: {1e3 * rms_window(ex.paper[d19], w1):.4f} mm. "
-                    if ex.paper
-                    else ". "
-                )
-                + inputs
-            ),
-            "verdict": "reproduced" if caused else "refuted",
-            "readings": {},
-        }
-    )
-    return out
+    return {
+        "claim": "Sec. VI-B: with DOB (19) the tracking error cannot converge to zero, because "
+        "of the noise of the positioning system",
+        "where": "Sec. VI-B, Fig. 13",
+        "evidence": (
+            f"DOB (19), RMS of ||p_rf|| over the last third [{w1:g}, {T:g}] s: {_mm(floor)} "
+            f"(middle third: {_mm(middle)}: the error "
+            + ("does not decay" if persists else "still decays")
+            + f"); the same implementation without the pose noise: {1e3 * quiet:.4f} mm "
+            + (
+                "(at most half the floor: the noise explains most of it)"
+                if caused
+                else "(more than half the floor: the noise is not the main cause)"
+            )
+            + (
+                f"; the paper's loop: {1e3 * rms_window(ex.paper[d19], w1):.4f} mm. "
+                if ex.paper
+                else ". "
+            )
+            + _INPUTS
+        ),
+        "verdict": "reproduced" if caused else "refuted",
+        "readings": {},
+    }

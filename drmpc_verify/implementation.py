@@ -266,9 +266,17 @@ def parse_implementation(t: Any, *, delta: float) -> Implementation:
     seed = t.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError(f"{path}.seed", seed, "a non-negative integer", _REF)
+    return Implementation(
+        seed=seed,
+        noise=_parse_noise(_table(t, "noise", path), f"{path}.noise"),
+        delay=_parse_delay(_table(t, "delay", path), f"{path}.delay", delta),
+        dob=_parse_dob(_table(t, "dob", path), f"{path}.dob"),
+        wheels=_parse_wheels(_table(t, "wheels", path), f"{path}.wheels"),
+    )
 
-    p = f"{path}.noise"
-    n = _table(t, "noise", path)
+
+def _parse_noise(n: dict[str, Any], p: str) -> PoseNoise:
+    """The ``[implementation.noise]`` table (``p`` its path)."""
     _no_unknown(n, {"std", "model", "rate", "cutoff"}, p)
     std = n.get("std", [0.0, 0.0, 0.0])
     if not isinstance(std, (list, tuple)) or len(std) != 3:
@@ -294,15 +302,16 @@ def parse_implementation(t: Any, *, delta: float) -> Implementation:
         )
     if model == "white" and cutoff is not None:
         raise ScenarioError(f"{p}.cutoff", cutoff, "absent for model 'white'", _REF)
-    noise = PoseNoise(
+    return PoseNoise(
         std=(float(std[0]), float(std[1]), float(std[2])),
         model=model,
         rate=rate,  # type: ignore[arg-type]
         cutoff=cutoff,
     )
 
-    p = f"{path}.delay"
-    d = _table(t, "delay", path)
+
+def _parse_delay(d: dict[str, Any], p: str, delta: float) -> Delay:
+    """The ``[implementation.delay]`` table: ``tau`` within :data:`MAX_DELAY_SAMPLES` ``delta``."""
     _no_unknown(d, {"tau"}, p)
     tmax = MAX_DELAY_SAMPLES * delta
     tau = _number(
@@ -313,10 +322,11 @@ def parse_implementation(t: Any, *, delta: float) -> Implementation:
         relation=f">= 0 and <= {MAX_DELAY_SAMPLES} horizon.delta = {tmax!r} [s]",
         ok=lambda v: 0 <= v <= tmax * (1 + 1e-12),
     )
-    delay = Delay(tau=tau)  # type: ignore[arg-type]
+    return Delay(tau=tau)  # type: ignore[arg-type]
 
-    p = f"{path}.dob"
-    o = _table(t, "dob", path)
+
+def _parse_dob(o: dict[str, Any], p: str) -> DobSampling:
+    """The ``[implementation.dob]`` table: a rate exactly when the DOB is sampled."""
     _no_unknown(o, {"discretization", "rate"}, p)
     disc = o.get("discretization", "continuous")
     if disc not in DOB_DISCRETIZATIONS:
@@ -330,18 +340,17 @@ def parse_implementation(t: Any, *, delta: float) -> Implementation:
         )
     if disc == "continuous" and drate is not None:
         raise ScenarioError(f"{p}.rate", drate, "absent for discretization 'continuous'", _REF)
-    dob = DobSampling(discretization=disc, rate=drate)
+    return DobSampling(discretization=disc, rate=drate)
 
-    p = f"{path}.wheels"
-    w = _table(t, "wheels", path)
+
+def _parse_wheels(w: dict[str, Any], p: str) -> Wheels:
+    """The ``[implementation.wheels]`` table: ``step <= limit`` when both are given."""
     _no_unknown(w, {"limit", "step"}, p)
     limit = _number(w, "limit", p, default=None, relation="> 0 [m/s]", ok=lambda v: v > 0)
     step = _number(w, "step", p, default=None, relation=">= 0 [m/s]", ok=lambda v: v >= 0)
     if limit is not None and step is not None and step > limit:
         raise ScenarioError(f"{p}.step", step, f"<= implementation.wheels.limit = {limit!r}", _REF)
-    return Implementation(
-        seed=seed, noise=noise, delay=delay, dob=dob, wheels=Wheels(limit=limit, step=step)
-    )
+    return Wheels(limit=limit, step=step)
 
 
 # --------------------------------------------------------------------------- E-puck values

@@ -6,62 +6,14 @@ Public names: ``run_campaign``, ``load_campaign``, ``parse_campaign``, ``Campaig
 ``CampaignResults``, ``TaskPool``, ``closed_loop_task`` and the constants in ``__all__``.
 """
 
-from drmpc_verify.campaign.engine import (
-    AXES,
-    CONTROLLERS,
-    CSV_MAX_ROWS,
-    DEFAULT_TASK,
-    EXECUTORS,
-    PIN_THREADS_ENV,
-    RECORD_SCHEMA,
-    SOLVERS,
-    WALL_CLOCK_KEYS,
-    Campaign,
-    CampaignResults,
-    CampaignRun,
-    TaskInput,
-    TaskPool,
-    TaskSpec,
-    closed_loop_task,
-    comparable,
-    flat_row,
-    load_campaign,
-    load_campaign_file,
-    parse_campaign,
-    run_campaign,
-    run_task,
-    stand_in_task,
-    summarize,
-    summary_markdown,
-    worker_cache,
-)
+from drmpc_verify.campaign import engine
+from drmpc_verify.campaign.engine import *  # noqa: F403 (re-exported: __all__)
+from drmpc_verify.campaign.executors import *  # noqa: F403
+from drmpc_verify.campaign.parse import *  # noqa: F403
+from drmpc_verify.campaign.records import *  # noqa: F403
+from drmpc_verify.campaign.spec import *  # noqa: F403
+from drmpc_verify.campaign.tasks import *  # noqa: F403
 
-__all__ = [
-    "TaskPool",
-    "CONTROLLERS",
-    "SOLVERS",
-    "EXECUTORS",
-    "AXES",
-    "CSV_MAX_ROWS",
-    "WALL_CLOCK_KEYS",
-    "RECORD_SCHEMA",
-    "DEFAULT_TASK",
-    "Campaign",
-    "TaskSpec",
-    "TaskInput",
-    "CampaignRun",
-    "CampaignResults",
-    "load_campaign_file",
-    "parse_campaign",
-    "run_campaign",
-    "run_task",
-    "load_campaign",
-    "comparable",
-    "flat_row",
-    "summarize",
-    "summary_markdown",
-    "worker_cache",
-    "closed_loop_task",
-    "stand_in_task",
-    "PIN_THREADS_ENV",
-]
+#: The public names of the package: the engine's, which are every module's.
+__all__: list[str] = []
+__all__ += engine.__all__

@@ -16,82 +16,40 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from drmpc_verify.campaign import executors as _executors
+from drmpc_verify.campaign import parse as _parse
+from drmpc_verify.campaign import records as _records
+from drmpc_verify.campaign import spec as _spec
+from drmpc_verify.campaign import tasks as _tasks
+from drmpc_verify.campaign.executors import *  # noqa: F403 (re-exported: __all__)
 from drmpc_verify.campaign.executors import (
-    TaskPool,
     _connect,
     _run_dask,
     _run_inline,
     _run_local,
     default_workers,
 )
-from drmpc_verify.campaign.parse import load_campaign_file, parse_campaign
+from drmpc_verify.campaign.parse import *  # noqa: F403
+from drmpc_verify.campaign.records import *  # noqa: F403
 from drmpc_verify.campaign.records import (
     CampaignResults,
     _record_state,
-    comparable,
-    flat_row,
     load_campaign,
-    summarize,
-    summary_markdown,
     write_outputs,
 )
-from drmpc_verify.campaign.spec import (
-    AXES,
-    CONTROLLERS,
-    CSV_MAX_ROWS,
-    DEFAULT_TASK,
-    EXECUTORS,
-    MANIFEST_SCHEMA,
-    PIN_THREADS_ENV,
-    RECORD_SCHEMA,
-    SOLVERS,
-    WALL_CLOCK_KEYS,
-    Campaign,
-    TaskInput,
-    TaskSpec,
-)
-from drmpc_verify.campaign.tasks import (
-    _OCP_PARTS,
-    _payload,
-    _structure_key,
-    closed_loop_task,
-    exit_with_parent,
-    run_task,
-    stand_in_task,
-    worker_cache,
-)
+from drmpc_verify.campaign.spec import *  # noqa: F403
+from drmpc_verify.campaign.spec import EXECUTORS, MANIFEST_SCHEMA, Campaign, TaskSpec
+from drmpc_verify.campaign.tasks import *  # noqa: F403
+from drmpc_verify.campaign.tasks import _OCP_PARTS, _payload, _structure_key
 from drmpc_verify.errors import OptionError, ScenarioError
 
-__all__ = [
-    "CONTROLLERS",
-    "SOLVERS",
-    "EXECUTORS",
-    "AXES",
-    "CSV_MAX_ROWS",
-    "WALL_CLOCK_KEYS",
-    "RECORD_SCHEMA",
-    "DEFAULT_TASK",
-    "Campaign",
-    "TaskSpec",
-    "TaskInput",
-    "CampaignRun",
-    "CampaignResults",
-    "load_campaign_file",
-    "parse_campaign",
-    "run_campaign",
-    "run_task",
-    "load_campaign",
-    "comparable",
-    "flat_row",
-    "summarize",
-    "summary_markdown",
-    "worker_cache",
-    "closed_loop_task",
-    "stand_in_task",
-    "exit_with_parent",
-    "PIN_THREADS_ENV",
-    "TaskPool",
-]
+#: Every public name of the campaign package (re-exported by ``drmpc_verify.campaign``).
+__all__ = ["run_campaign", "CampaignRun"]
+__all__ += _spec.__all__
+__all__ += _parse.__all__
+__all__ += _records.__all__
+__all__ += _tasks.__all__
+__all__ += _executors.__all__
 
 
 class _Progress:

@@ -16,6 +16,8 @@ from drmpc_verify.campaign.spec import (
 from drmpc_verify.campaign.tasks import _crash_record, _init_worker, run_task
 from drmpc_verify.errors import OptionError, ScenarioError
 
+__all__ = ["TaskPool"]
+
 
 @contextlib.contextmanager
 def _pinned_env() -> Iterator[None]:
@@ -86,8 +88,10 @@ def _local_rounds(
                     raise
             while queue or inflight:
                 while queue and len(inflight) < window:
-                    p = queue.popleft()
-                    inflight[pool.submit(run_task, p)] = p
+                    # popped only once submitted: a pool broken by a worker dying since the
+                    # last wait refuses the submit, and the task stays queued for the next pool
+                    fut = pool.submit(run_task, queue[0])
+                    inflight[fut] = queue.popleft()
                 done, _ = wait(inflight, return_when=FIRST_COMPLETED)
                 for f in done:
                     p = inflight.pop(f)

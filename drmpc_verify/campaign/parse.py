@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import re
 from collections.abc import Mapping
 from pathlib import Path
@@ -20,10 +19,13 @@ from drmpc_verify.campaign.spec import (
     _Axis,
     _axis,
     _canon,
+    _finite_numbers,
 )
 from drmpc_verify.errors import ScenarioError
 from drmpc_verify.mpc import SOLVERS
-from drmpc_verify.scenario import load_scenario, preset, preset_names
+from drmpc_verify.scenario import Scenario, load_scenario, preset, preset_names
+
+__all__ = ["load_campaign_file", "parse_campaign"]
 
 
 def load_campaign_file(path: str | Path) -> Campaign:
@@ -47,31 +49,74 @@ def load_campaign_file(path: str | Path) -> Campaign:
 def parse_campaign(
     data: Mapping[str, Any], *, base_dir: str | Path = ".", source_text: str = ""
 ) -> Campaign:
-    """Validate a campaign given as a dict (the TOML shape); tasks are expanded lazily."""
+    """Validate a campaign given as a dict (the TOML shape); tasks are expanded lazily.
+
+    One step per table, in this order (the first bad value is the one reported):
+    ``[campaign]`` (:func:`_parse_header`, the base scenario by :func:`_base_scenario`),
+    ``[task_options]``, ``[set]``, ``[grid]``, ``[random]``, then the checks across them.
+    """
     if not isinstance(data, Mapping):
         raise ScenarioError("<campaign>", data, "a table")
-    tables = ("campaign", "set", "grid", "random", "task_options")
     for k in data:
-        if k not in tables:
-            raise ScenarioError(k, data[k], f"no such table (allowed: {list(tables)})")
+        if k not in _TABLES:
+            raise ScenarioError(k, data[k], f"no such table (allowed: {list(_TABLES)})")
     t = data.get("campaign")
     if not isinstance(t, Mapping):
         raise ScenarioError("campaign", t if t is not None else "<missing>", "a table")
-    allowed = {
-        "name",
-        "description",
-        "base",
-        "duration",
-        "controller",
-        "seed",
-        "draws",
-        "solver",
-        "task",
-    }
+    head = _parse_header(t, base_dir)
+    base = head["base"]
+    options = data.get("task_options", {})
+    if not isinstance(options, Mapping):
+        raise ScenarioError("task_options", options, "a table")
+    if head["task"] == DEFAULT_TASK:
+        _check_closed_loop_options(options)
+    set_t = _table_of(data, "set", "a table of axis = value")
+    fixed = [
+        (axname, _axis(axname, base, f"set.{axname}").check(v, f"set.{axname}"))
+        for axname, v in set_t.items()
+    ]
+    grid_t = _table_of(data, "grid", "a table of axis = [values]")
+    grid = _parse_grid(grid_t, set_t, base)
+    random_t = _table_of(data, "random", "a table of axis = {distribution = ...}")
+    random = _parse_random(random_t, grid_t, set_t, base)
+    _check_across_tables(t, set_t, grid_t, random_t, [n for n, _ in (*fixed, *grid, *random)])
+    draws = _parse_draws(t.get("draws"), bool(random))
+    try:
+        _canon(dict(options))
+    except (TypeError, ValueError):
+        raise ScenarioError("task_options", dict(options), "JSON-safe values") from None
+    return Campaign(
+        **head,
+        draws=draws,
+        task_options=json.loads(_canon(dict(options))),
+        grid=tuple(grid),
+        random=tuple(random),
+        fixed=tuple(fixed),
+        source_text=source_text,
+    )
+
+
+#: The tables of a campaign file, and the keys of its ``[campaign]`` table.
+_TABLES = ("campaign", "set", "grid", "random", "task_options")
+_HEADER_KEYS = {
+    "name",
+    "description",
+    "base",
+    "duration",
+    "controller",
+    "seed",
+    "draws",
+    "solver",
+    "task",
+}
+
+
+def _parse_header(t: Mapping[str, Any], base_dir: str | Path) -> dict[str, Any]:
+    """The ``[campaign]`` table but ``draws``: the :class:`Campaign` fields it sets."""
     for k in t:
-        if k not in allowed:
+        if k not in _HEADER_KEYS:
             raise ScenarioError(
-                f"campaign.{k}", t[k], f"no such key (allowed here: {sorted(allowed)})"
+                f"campaign.{k}", t[k], f"no such key (allowed here: {sorted(_HEADER_KEYS)})"
             )
     name = t.get("name", "<missing>")
     if not isinstance(name, str) or not _NAME_RE.match(name):
@@ -81,29 +126,7 @@ def parse_campaign(
     description = t.get("description", "")
     if not isinstance(description, str):
         raise ScenarioError("campaign.description", description, "a string")
-    base_source = t.get("base", "<missing>")
-    if not isinstance(base_source, str) or not base_source:
-        raise ScenarioError(
-            "campaign.base", base_source, f"a preset ({preset_names()}) or a scenario TOML path"
-        )
-    if base_source in preset_names():
-        base = preset(base_source)
-    else:
-        bp = Path(base_source)
-        if not bp.is_absolute():
-            bp = Path(base_dir) / bp
-        if not bp.exists():
-            raise ScenarioError(
-                "campaign.base",
-                base_source,
-                f"a preset ({preset_names()}) or an existing scenario file",
-            )
-        try:
-            base = load_scenario(bp)
-        except ScenarioError as exc:
-            raise ScenarioError("campaign.base", base_source, f"a valid scenario ({exc})") from None
-        base_source = str(bp)
-
+    base_source, base = _base_scenario(t.get("base", "<missing>"), base_dir)
     duration = _check_fixed(
         "duration", t.get("duration", base.simulation.duration), "campaign.duration"
     )
@@ -117,23 +140,56 @@ def parse_campaign(
     task = t.get("task", DEFAULT_TASK)
     if not isinstance(task, str) or not re.match(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$", task):
         raise ScenarioError("campaign.task", task, "'module:function'")
-    options = data.get("task_options", {})
-    if not isinstance(options, Mapping):
-        raise ScenarioError("task_options", options, "a table")
-    if task == DEFAULT_TASK:
-        _check_closed_loop_options(options)
+    return {
+        "name": name,
+        "description": description,
+        "base_source": base_source,
+        "base": base,
+        "duration": duration,
+        "controller": controller,
+        "seed": seed,
+        "solver": solver,
+        "task": task,
+    }
 
-    set_t = data.get("set", {})
-    if not isinstance(set_t, Mapping):
-        raise ScenarioError("set", set_t, "a table of axis = value")
-    fixed = [
-        (axname, _axis(axname, base, f"set.{axname}").check(v, f"set.{axname}"))
-        for axname, v in set_t.items()
-    ]
 
-    grid_t = data.get("grid", {})
-    if not isinstance(grid_t, Mapping):
-        raise ScenarioError("grid", grid_t, "a table of axis = [values]")
+def _base_scenario(base_source: Any, base_dir: str | Path) -> tuple[str, Scenario]:
+    """``campaign.base``: a preset name, or a scenario file (relative to ``base_dir``);
+    returns the source as recorded (a file's resolved path) and the scenario."""
+    if not isinstance(base_source, str) or not base_source:
+        raise ScenarioError(
+            "campaign.base", base_source, f"a preset ({preset_names()}) or a scenario TOML path"
+        )
+    if base_source in preset_names():
+        return base_source, preset(base_source)
+    bp = Path(base_source)
+    if not bp.is_absolute():
+        bp = Path(base_dir) / bp
+    if not bp.exists():
+        raise ScenarioError(
+            "campaign.base",
+            base_source,
+            f"a preset ({preset_names()}) or an existing scenario file",
+        )
+    try:
+        base = load_scenario(bp)
+    except ScenarioError as exc:
+        raise ScenarioError("campaign.base", base_source, f"a valid scenario ({exc})") from None
+    return str(bp), base
+
+
+def _table_of(data: Mapping[str, Any], key: str, expected: str) -> Mapping[str, Any]:
+    """Table ``key`` of the campaign file (empty when absent)."""
+    v = data.get(key, {})
+    if not isinstance(v, Mapping):
+        raise ScenarioError(key, v, expected)
+    return v
+
+
+def _parse_grid(
+    grid_t: Mapping[str, Any], set_t: Mapping[str, Any], base: Scenario
+) -> list[tuple[str, tuple[Any, ...]]]:
+    """The ``[grid]`` table: each axis a non-empty list of distinct valid values."""
     grid: list[tuple[str, tuple[Any, ...]]] = []
     for axname, values in grid_t.items():
         where = f"grid.{axname}"
@@ -147,10 +203,16 @@ def parse_campaign(
             if v in vals[:i]:
                 raise ScenarioError(f"{where}[{i}]", values[i], "a value not already in the list")
         grid.append((axname, vals))
+    return grid
 
-    random_t = data.get("random", {})
-    if not isinstance(random_t, Mapping):
-        raise ScenarioError("random", random_t, "a table of axis = {distribution = ...}")
+
+def _parse_random(
+    random_t: Mapping[str, Any],
+    grid_t: Mapping[str, Any],
+    set_t: Mapping[str, Any],
+    base: Scenario,
+) -> list[tuple[str, dict[str, Any]]]:
+    """The ``[random]`` table: each axis one distribution, on no axis of [grid] or [set]."""
     random: list[tuple[str, dict[str, Any]]] = []
     for axname, spec in random_t.items():
         where = f"random.{axname}"
@@ -158,7 +220,18 @@ def parse_campaign(
             raise ScenarioError(where, spec, f"an axis not also in [grid] or [set] ({axname})")
         ax = _axis(axname, base, where)
         random.append((axname, _check_distribution(ax, spec, where)))
+    return random
 
+
+def _check_across_tables(
+    t: Mapping[str, Any],
+    set_t: Mapping[str, Any],
+    grid_t: Mapping[str, Any],
+    random_t: Mapping[str, Any],
+    axes: list[str],
+) -> None:
+    """``campaign.duration``/``controller`` are not also axes; the extra term's axes come
+    in pairs (amplitude and frequency)."""
     for key in ("duration", "controller"):
         if key in t and (key in grid_t or key in random_t or key in set_t):
             raise ScenarioError(
@@ -166,7 +239,7 @@ def parse_campaign(
                 t[key],
                 f"absent when {key!r} is an axis ([set], [grid] or [random])",
             )
-    extra = [n for n, _ in (*fixed, *grid, *random) if n.startswith("disturbance.extra.")]
+    extra = [n for n in axes if n.startswith("disturbance.extra.")]
     if extra and not {"disturbance.extra.amplitude", "disturbance.extra.frequency"} <= set(extra):
         need = {"disturbance.extra.amplitude", "disturbance.extra.frequency"}
         missing = sorted(need - set(extra))
@@ -176,7 +249,9 @@ def parse_campaign(
             "an axis too (the extra term needs both amplitude and frequency)",
         )
 
-    draws = t.get("draws")
+
+def _parse_draws(draws: Any, random: bool) -> int:
+    """``campaign.draws``: a positive integer exactly when there is a ``[random]`` table."""
     if random:
         if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
             raise ScenarioError(
@@ -186,27 +261,7 @@ def parse_campaign(
             )
     elif draws is not None:
         raise ScenarioError("campaign.draws", draws, "absent without a [random] table")
-    try:
-        _canon(dict(options))
-    except (TypeError, ValueError):
-        raise ScenarioError("task_options", dict(options), "JSON-safe values") from None
-    return Campaign(
-        name=name,
-        description=description,
-        base_source=base_source,
-        base=base,
-        duration=duration,
-        controller=controller,
-        seed=seed,
-        draws=draws or 0,
-        solver=solver,
-        task=task,
-        task_options=json.loads(_canon(dict(options))),
-        grid=tuple(grid),
-        random=tuple(random),
-        fixed=tuple(fixed),
-        source_text=source_text,
-    )
+    return draws or 0
 
 
 def _check_closed_loop_options(o: Mapping[str, Any]) -> None:
@@ -270,14 +325,7 @@ def _check_distribution(ax: _Axis, spec: Any, where: str) -> dict[str, Any]:
             "int": "integers or choice",
         }[ax.kind]
         raise ScenarioError(where, kind, f"a distribution for a {ax.kind} axis ({fits})")
-    if (
-        not isinstance(arg, list)
-        or len(arg) != 2
-        or any(
-            isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
-            for x in arg
-        )
-    ):
+    if not _finite_numbers(arg, 2):
         raise ScenarioError(w, arg, "[lo, hi], two finite numbers")
     lo, hi = arg
     if kind == "integers":

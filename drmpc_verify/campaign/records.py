@@ -22,6 +22,15 @@ from drmpc_verify.campaign.spec import (
 from drmpc_verify.errors import ScenarioError
 from drmpc_verify.scenario import Scenario
 
+__all__ = [
+    "CampaignResults",
+    "comparable",
+    "flat_row",
+    "load_campaign",
+    "summarize",
+    "summary_markdown",
+]
+
 
 def _read_record(path: Path) -> dict[str, Any] | None:
     """The record at ``path``, or None when it is missing or not a valid record."""

@@ -302,14 +302,7 @@ class _Axis:
                 raise ScenarioError(where, value, f"one of {list(self.bound)}")
             return value
         if self.kind == "pose":
-            if (
-                not isinstance(value, list)
-                or len(value) != 3
-                or any(
-                    isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
-                    for x in value
-                )
-            ):
+            if not _finite_numbers(value, 3):
                 raise ScenarioError(where, value, "a pose [x, y, theta] of 3 finite numbers")
             return [float(x) for x in value]
         if self.kind == "int":
@@ -325,47 +318,52 @@ class _Axis:
         )
 
 
+def _finite_numbers(value: Any, n: int) -> bool:
+    """Whether ``value`` is a list of ``n`` finite numbers (not bools)."""
+    return (
+        isinstance(value, list)
+        and len(value) == n
+        and not any(
+            isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
+            for x in value
+        )
+    )
+
+
+#: Axes that exist only for one disturbance model of the base scenario (their name's prefix).
+_MODEL_AXES = (
+    ("disturbance.amplitude_scale", "harmonic"),
+    ("disturbance.frequency_scale", "harmonic"),
+    ("disturbance.extra.", "harmonic"),
+    ("disturbance.value", "constant"),
+    ("disturbance.seed", "bounded"),
+)
+
+
+def _needs_model(where: str, name: str, dist: Any, model: str) -> None:
+    """Refuse axis ``name`` unless the base scenario's disturbance has ``model``."""
+    if dist.model != model:
+        raise ScenarioError(
+            where,
+            name,
+            f"an axis of the base scenario (needs disturbance "
+            f"model {model!r}, the base has {dist.model!r})",
+        )
+
+
 def _axis(name: str, base: Scenario, where: str) -> _Axis:
     """Resolve an axis name against the base scenario (unknown or inapplicable -> error)."""
     dist = base.disturbance
     if name in _FIXED_AXES:
         kind, bound = _FIXED_AXES[name]
-        if name in (
-            "disturbance.amplitude_scale",
-            "disturbance.frequency_scale",
-        ) or name.startswith("disturbance.extra."):
-            if dist.model != "harmonic":
-                raise ScenarioError(
-                    where,
-                    name,
-                    f"an axis of the base scenario (needs disturbance "
-                    f"model 'harmonic', the base has {dist.model!r})",
-                )
-        if name == "disturbance.value" and dist.model != "constant":
-            raise ScenarioError(
-                where,
-                name,
-                "an axis of the base scenario (needs disturbance "
-                f"model 'constant', the base has {dist.model!r})",
-            )
-        if name == "disturbance.seed" and dist.model != "bounded":
-            raise ScenarioError(
-                where,
-                name,
-                "an axis of the base scenario (needs disturbance "
-                f"model 'bounded', the base has {dist.model!r})",
-            )
+        for prefix, model in _MODEL_AXES:
+            if name.startswith(prefix):
+                _needs_model(where, name, dist, model)
         return _Axis(name, kind, bound)
     m = _TERM_RE.match(name)
     if m:
         i = int(m.group(1))
-        if dist.model != "harmonic":
-            raise ScenarioError(
-                where,
-                name,
-                f"an axis of the base scenario (needs disturbance "
-                f"model 'harmonic', the base has {dist.model!r})",
-            )
+        _needs_model(where, name, dist, "harmonic")
         if i >= len(dist.terms):
             raise ScenarioError(
                 where,

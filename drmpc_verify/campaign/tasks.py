@@ -28,6 +28,8 @@ from drmpc_verify.campaign.spec import (
 from drmpc_verify.errors import DrmpcError
 from drmpc_verify.scenario import Scenario
 
+__all__ = ["closed_loop_task", "exit_with_parent", "run_task", "stand_in_task", "worker_cache"]
+
 _CACHE: OrderedDict[Any, Any] = OrderedDict()
 
 
@@ -135,9 +137,15 @@ def _overall(monitors: Mapping[str, Any]) -> str | None:
     return "holds" if all(v == "holds" for v in verdicts) else "inconclusive"
 
 
-def _error_record(
-    payload: Mapping[str, Any], error: dict[str, Any], timing: dict[str, Any]
+def _record(
+    payload: Mapping[str, Any],
+    *,
+    error: dict[str, Any] | None,
+    summary: dict[str, Any] | None,
+    monitors: dict[str, Any],
+    timing: dict[str, Any],
 ) -> dict[str, Any]:
+    """The task record (:data:`RECORD_SCHEMA`): ``ok`` without ``error``, else ``failed``."""
     return {
         "schema": RECORD_SCHEMA,
         "task_id": payload["task_id"],
@@ -145,13 +153,19 @@ def _error_record(
         "seed": payload["seed"],
         "derived": payload["derived"],
         "scenario_digest": payload["scenario_digest"],
-        "status": "failed",
+        "status": "ok" if error is None else "failed",
         "error": error,
-        "summary": None,
-        "monitors": {},
-        "verdict": None,
+        "summary": summary,
+        "monitors": monitors,
+        "verdict": None if error is not None else _overall(monitors),
         "timing": timing,
     }
+
+
+def _error_record(
+    payload: Mapping[str, Any], error: dict[str, Any], timing: dict[str, Any]
+) -> dict[str, Any]:
+    return _record(payload, error=error, summary=None, monitors={}, timing=timing)
 
 
 def run_task(payload: Mapping[str, Any]) -> dict[str, Any]:
@@ -195,20 +209,7 @@ def run_task(payload: Mapping[str, Any]) -> dict[str, Any]:
         timing["task_wall_s"] = time.perf_counter() - t0
         timing["task_cpu_s"] = time.process_time() - c0
         timing["finished_at"] = time.time()
-        rec = {
-            "schema": RECORD_SCHEMA,
-            "task_id": payload["task_id"],
-            "params": payload["params"],
-            "seed": payload["seed"],
-            "derived": payload["derived"],
-            "scenario_digest": payload["scenario_digest"],
-            "status": "ok",
-            "error": None,
-            "summary": summary,
-            "monitors": monitors,
-            "verdict": _overall(monitors),
-            "timing": timing,
-        }
+        rec = _record(payload, error=None, summary=summary, monitors=monitors, timing=timing)
         _canon({k: v for k, v in rec.items()})  # JSON-safe, or a failed record
         return rec
     except Exception as exc:  # noqa: BLE001 - a task that raises is a failed record
