@@ -16,10 +16,10 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any
 
-__all__ = ["NONFINITE", "jsonable", "jsonable_float", "dumps", "decode_float"]
+__all__ = ["NONFINITE", "jsonable", "jsonable_float", "dumps", "decode_float", "fields_dict"]
 
 #: The strings that stand for the non-finite floats.
 NONFINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
@@ -100,3 +100,33 @@ def decode_float(x: Any) -> Any:
     if isinstance(x, str) and x in NONFINITE:
         return NONFINITE[x]
     return x
+
+
+def fields_dict(record: Any, names: Iterable[str] | None = None) -> dict[str, Any]:
+    """The fields of a dataclass record as a dict: the ``to_dict()`` of a flat record.
+
+    Parameters
+    ----------
+    record : dataclass instance
+        The record.
+    names : iterable of str, optional
+        The fields to take, in this order (default: every field, in declaration order).
+
+    Notes
+    -----
+    Values are taken as they are, but tuples and lists become new lists and dicts new dicts
+    (shallow copies: the dict does not share the record's containers).  Numbers are not
+    converted: pass the dict through :func:`jsonable` where non-finite floats may occur.
+    """
+    import dataclasses
+
+    keys = [f.name for f in dataclasses.fields(record)] if names is None else names
+    return {k: _shallow(getattr(record, k)) for k in keys}
+
+
+def _shallow(v: Any) -> Any:
+    if isinstance(v, (tuple, list)):
+        return list(v)
+    if isinstance(v, dict):
+        return dict(v)
+    return v

@@ -145,13 +145,9 @@ class RunBudget:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dictionary of the fields."""
-        return {
-            "steps": self.steps,
-            "N": self.N,
-            "work": self.work,
-            "memory_bytes": self.memory_bytes,
-            "seconds": self.seconds,
-        }
+        from drmpc_verify.jsonio import fields_dict
+
+        return fields_dict(self)
 
 
 def run_budget(steps: int, N: int) -> RunBudget:

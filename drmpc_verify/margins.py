@@ -46,6 +46,7 @@ from typing import TYPE_CHECKING, Any
 
 from drmpc_verify.errors import OptionError, ScenarioError
 from drmpc_verify.implementation import EPUCK_IMPLEMENTATION, MAX_DELAY_SAMPLES
+from drmpc_verify.jsonio import fields_dict
 
 if TYPE_CHECKING:
     from drmpc_verify.scenario import Scenario
@@ -140,17 +141,7 @@ class MarginStep:
     phase: str
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "size": self.size,
-            "holds": self.holds,
-            "runs": self.runs,
-            "distinct_runs": self.distinct_runs,
-            "failed": dict(self.failed),
-            "first_failure": dict(self.first_failure),
-            "worst_margin": dict(self.worst_margin),
-            "failing_seed": self.failing_seed,
-            "phase": self.phase,
-        }
+        return fields_dict(self)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -252,24 +243,30 @@ def _failures(
 
 
 class _Search:
+    """The runs of one search: the seeds, the required kinds and how a run is made."""
+
     def __init__(
         self,
         sc: Scenario,
         effect: str,
-        seeds: Sequence[int],
-        kinds: Sequence[str],
-        pool: Any,
         *,
+        seeds: int,
+        proofs: bool,
+        duration: float | None,
         controller: str,
-        duration: float,
         solver: str,
-        progress: Callable[[str], None] | None,
+        ignore: Sequence[str],
+        progress: Callable[[str], None] | None = None,
     ) -> None:
-        self.sc, self.effect, self.seeds, self.kinds, self.pool = sc, effect, seeds, kinds, pool
-        self.controller, self.duration, self.solver = controller, duration, solver
+        from drmpc_verify.sim import steps_for
+
+        self.sc, self.effect = sc, effect
+        self.duration, _ = steps_for(sc, duration)
+        self.kinds = list(_PROOF_KINDS if proofs else _THEOREM_KINDS)
+        self.seeds = [int(sc.implementation.seed) + i for i in range(seeds)]
+        self.controller, self.solver = controller, solver
+        self.ignore = tuple(ignore)
         self.progress = progress
-        self.ignore: tuple[str, ...] = ()
-        self.scen_of: dict[tuple[float, int], Scenario] = {}
 
     def scenarios(self, size: float, effect2: str | None = None, size2: float = 0.0) -> list:
         out = []
@@ -280,62 +277,73 @@ class _Search:
             out.append(sc)
         return out
 
-    def evaluate(self, scs: list[Scenario], phase: str, size: float) -> tuple[MarginStep, list]:
+    def run(self, pool: Any, scs: Any, tag: dict) -> dict[str, dict[str, Any]]:
+        """The record of each distinct scenario of ``scs`` (by digest), run as one batch."""
         distinct: dict[str, Scenario] = {}
         for sc in scs:
             distinct.setdefault(sc.digest(), sc)
         payloads = [
             _payload(
-                sc,
-                controller=self.controller,
-                duration=self.duration,
-                solver=self.solver,
-                tag={"effect": self.effect, "size": size},
+                sc, controller=self.controller, duration=self.duration, solver=self.solver, tag=tag
             )
             for sc in distinct.values()
         ]
-        recs = dict(zip(distinct, self.pool.run(payloads), strict=True))
-        failed: dict[str, int] = {}
-        first: dict[str, float | None] = {}
-        worst: dict[str, float | None] = {}
-        fail_seed = None
-        per_seed = []
-        for seed, sc in zip(self.seeds, scs, strict=True):
-            f = _failures(recs[sc.digest()], self.kinds, self.ignore)
-            per_seed.append((seed, sc, f))
-            for name, m in f.items():
-                failed[name] = failed.get(name, 0) + 1
-                ft = m.get("first_failure_time")
-                if ft is not None and (first.get(name) is None or ft < first[name]):
-                    first[name] = ft
-                else:
-                    first.setdefault(name, ft)
-                wm = m.get("worst_margin")
-                if wm is not None and (worst.get(name) is None or wm < worst[name]):
-                    worst[name] = wm
-                else:
-                    worst.setdefault(name, wm)
-            if f and fail_seed is None:
-                fail_seed = seed
+        return dict(zip(distinct, pool.run(payloads), strict=True))
+
+    def evaluate(
+        self, pool: Any, scs: list[Scenario], phase: str, size: float
+    ) -> tuple[MarginStep, list]:
+        recs = self.run(pool, scs, {"effect": self.effect, "size": size})
+        per_seed = [
+            (seed, sc, _failures(recs[sc.digest()], self.kinds, self.ignore))
+            for seed, sc in zip(self.seeds, scs, strict=True)
+        ]
         step = MarginStep(
             size=float(size),
-            holds=not failed,
             runs=len(scs),
-            distinct_runs=len(distinct),
-            failed=failed,
-            first_failure=first,
-            worst_margin=worst,
-            failing_seed=fail_seed,
+            distinct_runs=len(recs),
             phase=phase,
+            **_tally(per_seed),
         )
         if self.progress is not None:
             self.progress(
                 f"{self.effect} = {size:.6g}: {'holds' if step.holds else 'fails'} "
-                f"({len(distinct)} distinct run(s)"
-                + (f"; failing: {', '.join(sorted(failed))}" if failed else "")
+                f"({len(recs)} distinct run(s)"
+                + (f"; failing: {', '.join(sorted(step.failed))}" if step.failed else "")
                 + ")"
             )
         return step, per_seed
+
+
+def _tally(per_seed: list) -> dict[str, Any]:
+    """Over the seeds' failures: how many seeds each monitor failed in, its earliest failure
+    time and worst margin, and the first failing seed (the :class:`MarginStep` fields)."""
+    failed: dict[str, int] = {}
+    first: dict[str, float | None] = {}
+    worst: dict[str, float | None] = {}
+    fail_seed = None
+    for seed, _, f in per_seed:
+        for name, m in f.items():
+            failed[name] = failed.get(name, 0) + 1
+            ft = m.get("first_failure_time")
+            if ft is not None and (first.get(name) is None or ft < first[name]):
+                first[name] = ft
+            else:
+                first.setdefault(name, ft)
+            wm = m.get("worst_margin")
+            if wm is not None and (worst.get(name) is None or wm < worst[name]):
+                worst[name] = wm
+            else:
+                worst.setdefault(name, wm)
+        if f and fail_seed is None:
+            fail_seed = seed
+    return {
+        "holds": not failed,
+        "failed": failed,
+        "first_failure": first,
+        "worst_margin": worst,
+        "failing_seed": fail_seed,
+    }
 
 
 def _binding(step: MarginStep, per_seed: list) -> tuple[dict[str, Any], Scenario]:
@@ -411,109 +419,138 @@ def margins(
     MarginResult
     """
     from drmpc_verify.campaign import TaskPool
-    from drmpc_verify.sim import steps_for
 
     if effect not in EFFECT_SIZES:
         raise OptionError("--effect", effect, list(EFFECT_SIZES))
     for nm, v, lo_ in (("--seeds", seeds, 1), ("--steps", steps, 1)):
         if isinstance(v, bool) or not isinstance(v, int) or v < lo_:
             raise ScenarioError(nm, v, f"an integer >= {lo_}")
-    dur, _ = steps_for(scenario, duration)
+    S = _Search(
+        scenario,
+        effect,
+        seeds=seeds,
+        proofs=proofs,
+        duration=duration,
+        controller=controller,
+        solver=solver,
+        ignore=ignore,
+        progress=progress,
+    )
     mx = _max_size(effect, scenario) if max_size is None else float(max_size)
     h0 = _DEFAULT_HI[effect] if hi is None else hi
     if h0 is None:
         h0 = scenario.horizon.delta
     if not (math.isfinite(h0) and 0 < h0 <= mx):
         raise ScenarioError("--hi", h0, f"a size in (0, max = {mx!r}]")
-    kinds = list(_PROOF_KINDS if proofs else _THEOREM_KINDS)
-    base_seed = int(scenario.implementation.seed)
-    seed_list = [base_seed + i for i in range(seeds)]
     t0 = time.perf_counter()
     own = pool is None
     pool = pool or TaskPool(executor, workers=workers, scheduler=scheduler)
     try:
-        S = _Search(
-            scenario,
-            effect,
-            seed_list,
-            kinds,
-            pool,
-            controller=controller,
-            duration=dur,
-            solver=solver,
-            progress=progress,
-        )
-        S.ignore = tuple(ignore)
-        hist: list[MarginStep] = []
-        base, per = S.evaluate(S.scenarios(0.0), "base", 0.0)
-        hist.append(base)
-        notes = [f"not required: monitors named {p}*" for p in ignore]
-        lo, up, up_step, up_per = 0.0, None, None, None
-        if not base.holds:
-            up, up_step, up_per = 0.0, base, per
-            notes.append("the design fails without the effect: there is no margin")
-        else:
-            size, n = h0, 0
-            while n < steps:
-                st, per = S.evaluate(S.scenarios(size), "expand", size)
-                hist.append(st)
-                n += 1
-                if st.holds:
-                    lo = size
-                    if size >= mx:
-                        notes.append(f"holds up to the largest size tried ({mx:g})")
-                        break
-                    size = min(2 * size, mx)
-                else:
-                    up, up_step, up_per = size, st, per
-                    break
-            while up is not None and n < steps:
-                mid = 0.5 * (lo + up)
-                st, per = S.evaluate(S.scenarios(mid), "bisect", mid)
-                hist.append(st)
-                n += 1
-                if st.holds:
-                    lo = mid
-                else:
-                    up, up_step, up_per = mid, st, per
-        binding, failing = (None, None)
-        if up_step is not None and up_per is not None:  # set together
-            binding, fsc = _binding(up_step, up_per)
-            failing = fsc.replace({"simulation.duration": dur}).to_dict()
-            failing["name"] = f"{scenario.name}-{effect}-failing"
-            failing["description"] = (
-                f"margins: {effect} = {up_step.size:g} {EFFECT_SIZES[effect][0]}, seed "
-                f"{binding['seed']}: fails {binding['name']} (replay with drmpc-verify simulate "
-                "--scenario FILE --monitor)"
-            )
-        if any(s.distinct_runs < s.runs for s in hist):
-            notes.append(
-                "some sizes had fewer distinct runs than seeds: no random effect was active "
-                "there, so the seeds gave identical runs (each run once)"
-            )
+        b = _bracket(S, pool, h0, mx, steps)
     finally:
         if own:
             pool.close()
+    return _margin_result(S, b, mx, executor, time.perf_counter() - t0)
+
+
+def _margin_result(
+    S: _Search, b: _Bracket, mx: float, executor: str, wall_s: float
+) -> MarginResult:
+    """The :class:`MarginResult` of a finished search (its notes, binding monitor, failing run)."""
+    notes = [f"not required: monitors named {p}*" for p in S.ignore] + b.notes
+    if any(s.distinct_runs < s.runs for s in b.steps):
+        notes.append(
+            "some sizes had fewer distinct runs than seeds: no random effect was active "
+            "there, so the seeds gave identical runs (each run once)"
+        )
+    binding, failing = _failing_run(S, b)
     return MarginResult(
-        scenario=scenario.name,
-        scenario_digest=scenario.digest(),
-        effect=effect,
-        unit=EFFECT_SIZES[effect][0],
-        size_meaning=EFFECT_SIZES[effect][1],
-        seeds=seed_list,
-        duration=dur,
-        kinds=kinds,
-        base_holds=base.holds,
-        largest_holding=lo if base.holds else None,
-        smallest_failing=up,
+        scenario=S.sc.name,
+        scenario_digest=S.sc.digest(),
+        effect=S.effect,
+        unit=EFFECT_SIZES[S.effect][0],
+        size_meaning=EFFECT_SIZES[S.effect][1],
+        seeds=S.seeds,
+        duration=S.duration,
+        kinds=S.kinds,
+        base_holds=b.steps[0].holds,
+        largest_holding=b.lo if b.steps[0].holds else None,
+        smallest_failing=b.up,
         max_size=mx,
         binding_monitor=binding,
-        steps=hist,
+        steps=b.steps,
         failing_scenario=failing,
         executor=executor,
-        wall_s=time.perf_counter() - t0,
+        wall_s=wall_s,
         notes=notes,
     )
+
+
+@dataclass(slots=True)
+class _Bracket:
+    """The search's state: every step so far, the sizes ``lo`` (holds) and ``up`` (fails, with
+    its step and per-seed failures), and the notes it made."""
+
+    steps: list[MarginStep] = field(default_factory=list)
+    lo: float = 0.0
+    up: float | None = None
+    up_step: MarginStep | None = None
+    up_per: list | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def fails_at(self, size: float, step: MarginStep, per: list) -> None:
+        self.up, self.up_step, self.up_per = size, step, per
+
+
+def _bracket(S: _Search, pool: Any, h0: float, mx: float, steps: int) -> _Bracket:
+    """The base run, then ``steps`` more: doubling from ``h0`` until a size fails (or ``mx``
+    holds), then bisecting the bracket (module docstring)."""
+    b = _Bracket()
+    base, per = S.evaluate(pool, S.scenarios(0.0), "base", 0.0)
+    b.steps.append(base)
+    if not base.holds:
+        b.fails_at(0.0, base, per)
+        b.notes.append("the design fails without the effect: there is no margin")
+        return b
+    size, n = h0, 0
+    while n < steps:
+        st, per = S.evaluate(pool, S.scenarios(size), "expand", size)
+        b.steps.append(st)
+        n += 1
+        if not st.holds:
+            b.fails_at(size, st, per)
+            break
+        b.lo = size
+        if size >= mx:
+            b.notes.append(f"holds up to the largest size tried ({mx:g})")
+            break
+        size = min(2 * size, mx)
+    while b.up is not None and n < steps:
+        mid = 0.5 * (b.lo + b.up)
+        st, per = S.evaluate(pool, S.scenarios(mid), "bisect", mid)
+        b.steps.append(st)
+        n += 1
+        if st.holds:
+            b.lo = mid
+        else:
+            b.fails_at(mid, st, per)
+    return b
+
+
+def _failing_run(S: _Search, b: _Bracket) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
+    """The binding monitor at the smallest failing size and its failing run as a scenario
+    dict that ``simulate --scenario FILE --monitor`` replays (``None, None`` if none fails)."""
+    if b.up_step is None or b.up_per is None:  # set together
+        return None, None
+    binding, fsc = _binding(b.up_step, b.up_per)
+    failing = fsc.replace({"simulation.duration": S.duration}).to_dict()
+    failing["name"] = f"{S.sc.name}-{S.effect}-failing"
+    failing["description"] = (
+        f"margins: {S.effect} = {b.up_step.size:g} {EFFECT_SIZES[S.effect][0]}, seed "
+        f"{binding['seed']}: fails {binding['name']} (replay with drmpc-verify simulate "
+        "--scenario FILE --monitor)"
+    )
+    return binding, failing
 
 
 def margins_markdown(r: MarginResult) -> str:
@@ -582,20 +619,7 @@ class Sweep2Result:
     wall_s: float
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "schema": MARGINS_SCHEMA + "+sweep2",
-            "scenario": self.scenario,
-            "effects": list(self.effects),
-            "units": list(self.units),
-            "sizes1": self.sizes1,
-            "sizes2": self.sizes2,
-            "holds": self.holds,
-            "failed": self.failed,
-            "seeds": self.seeds,
-            "duration": self.duration,
-            "kinds": self.kinds,
-            "wall_s": self.wall_s,
-        }
+        return {"schema": MARGINS_SCHEMA + "+sweep2", **fields_dict(self)}
 
     def plot(self, path: Any) -> None:
         """Draw the region where the guarantees hold (green) and fail (red) to ``path``."""
@@ -676,63 +700,49 @@ def sweep2(
     """Evaluate the guarantees on the grid ``sizes1 x sizes2`` of two effects (all runs of a
     grid in one batch); ``ignore`` as in :func:`margins`."""
     from drmpc_verify.campaign import TaskPool
-    from drmpc_verify.sim import steps_for
 
     if effect1 == effect2:
         raise ScenarioError("--effect2", effect2, f"an effect other than --effect {effect1!r}")
     for e in (effect1, effect2):
         if e not in EFFECT_SIZES:
             raise OptionError("--effect", e, list(EFFECT_SIZES))
-    dur, _ = steps_for(scenario, duration)
-    kinds = list(_PROOF_KINDS if proofs else _THEOREM_KINDS)
-    seed_list = [int(scenario.implementation.seed) + i for i in range(seeds)]
+    S = _Search(
+        scenario,
+        effect1,
+        seeds=seeds,
+        proofs=proofs,
+        duration=duration,
+        controller=controller,
+        solver=solver,
+        ignore=ignore,
+    )
     t0 = time.perf_counter()
     with TaskPool(executor, workers=workers, scheduler=scheduler) as pool:
-        S = _Search(
-            scenario,
-            effect1,
-            seed_list,
-            kinds,
-            pool,
-            controller=controller,
-            duration=dur,
-            solver=solver,
-            progress=None,
-        )
         grid = [[S.scenarios(a, effect2, b) for b in sizes2] for a in sizes1]
-        flat = {sc.digest(): sc for row in grid for cell in row for sc in cell}
-        payloads = [
-            _payload(
-                sc,
-                controller=controller,
-                duration=dur,
-                solver=solver,
-                tag={"effects": [effect1, effect2]},
-            )
-            for sc in flat.values()
+        recs = S.run(
+            pool,
+            (sc for row in grid for cell in row for sc in cell),
+            tag={"effects": [effect1, effect2]},
+        )
+    failed = [
+        [
+            sorted({n for sc in cell for n in _failures(recs[sc.digest()], S.kinds, S.ignore)})
+            for cell in row
         ]
-        recs = dict(zip(flat, pool.run(payloads), strict=True))
-    holds, failed = [], []
-    for row in grid:
-        hr, fr = [], []
-        for cell in row:
-            names = sorted({n for sc in cell for n in _failures(recs[sc.digest()], kinds, ignore)})
-            hr.append(not names)
-            fr.append(names)
-        holds.append(hr)
-        failed.append(fr)
+        for row in grid
+    ]
     if progress is not None:
-        progress(f"sweep {effect1} x {effect2}: {len(flat)} distinct runs")
+        progress(f"sweep {effect1} x {effect2}: {len(recs)} distinct runs")
     return Sweep2Result(
         scenario=scenario.name,
         effects=(effect1, effect2),
         units=(EFFECT_SIZES[effect1][0], EFFECT_SIZES[effect2][0]),
         sizes1=[float(x) for x in sizes1],
         sizes2=[float(x) for x in sizes2],
-        holds=holds,
+        holds=[[not names for names in row] for row in failed],
         failed=failed,
-        seeds=seed_list,
-        duration=dur,
-        kinds=kinds,
+        seeds=S.seeds,
+        duration=S.duration,
+        kinds=S.kinds,
         wall_s=time.perf_counter() - t0,
     )

@@ -93,17 +93,23 @@ class Claim:
     note: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "name": self.name,
-            "statement": self.statement,
-            "reference": self.reference,
-            "kind": self.kind,
-            "monitors": list(self.monitors),
-            "duration": self.duration,
-            "observers": list(self.observers),
-            "q_reading": self.q_reading,
-            "note": self.note,
-        }
+        from drmpc_verify.jsonio import fields_dict
+
+        return fields_dict(self, _CLAIM_KEYS)
+
+
+#: The fields of a :class:`Claim` its ``to_dict`` (``falsify --list --json``) reports.
+_CLAIM_KEYS = (
+    "name",
+    "statement",
+    "reference",
+    "kind",
+    "monitors",
+    "duration",
+    "observers",
+    "q_reading",
+    "note",
+)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -561,3 +561,40 @@ def test_worker_cache_builds_once_per_key():
         assert worker_cache(("test", 1), lambda: calls.append(1) or "solver") == "solver"
     worker_cache(("test", 2), lambda: calls.append(2) or "other")
     assert calls == [1, 2]
+
+
+def test_a_pool_broken_before_a_submit_loses_no_task(tmp_path, monkeypatch):
+    """The local executor's race: a worker dying between a wait and the next submit breaks
+    the pool, and ``submit`` raises; the task it was given must stay queued for the next pool
+    (before the fix it was dropped: 7 records of 8 under load)."""
+    import concurrent.futures
+    from concurrent.futures import Future
+    from concurrent.futures.process import BrokenProcessPool
+
+    from drmpc_verify.campaign.executors import _run_local
+    from drmpc_verify.campaign.tasks import _payload
+
+    class BreaksOnThirdSubmit:
+        submits = 0
+
+        def __init__(self, **kw):
+            pass
+
+        def submit(self, fn, payload):
+            type(self).submits += 1
+            if type(self).submits == 3:
+                raise BrokenProcessPool("a child process terminated abruptly")
+            fut: Future = Future()
+            fut.set_result(fn(payload))
+            return fut
+
+        def shutdown(self, wait=True, cancel_futures=False):
+            pass
+
+    monkeypatch.setattr(concurrent.futures, "ProcessPoolExecutor", BreaksOnThirdSubmit)
+    c = load_campaign_file(_stand_in_campaign(tmp_path))
+    payloads = [_payload(c, t) for t in c.tasks()]
+    got: list[str] = []
+    _run_local(payloads, 2, lambda rec: got.append(rec["task_id"]))
+    assert BreaksOnThirdSubmit.submits == len(payloads) + 1
+    assert sorted(got) == sorted(p["task_id"] for p in payloads)
