@@ -11,7 +11,7 @@ import contextlib
 import json
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -211,9 +211,58 @@ def run_campaign(
     finishes, so an interrupted campaign loses only the tasks in flight, and running it
     again on the same directory runs only what is missing.
     """
-    from drmpc_verify.io import atomic_write_text
-    from drmpc_verify.jsonio import dumps
+    _check_run_options(executor, scheduler, workers)
+    tasks = campaign.tasks()
+    d = Path(directory)
+    if d.exists() and not d.is_dir():
+        raise ScenarioError("-o", str(d), "a directory (a file of that name exists)")
+    replace = _check_same_campaign(campaign, d, force)  # before anything is written
+    t_start = time.monotonic()
+    client = _connect_and_create(d, scheduler)
+    with _DirLock(d), contextlib.ExitStack() as stack:
+        if client is not None:
+            stack.callback(client.close)
+        tdir = _prepare_directory(campaign, tasks, d, force=force, replace=replace)
+        existing, corrupt = _existing_records(tasks, tdir, retry_failed)
+        if corrupt:
+            _warn_corrupt(campaign, d, corrupt, stream)
+        todo = _todo(campaign, tasks, existing)
+        rec = _Recorder(tdir, _Progress(campaign.name, len(tasks), len(existing), progress, stream))
+        try:
+            if todo:
+                _dispatch(executor, todo, workers or default_workers(), client, rec)
+        finally:
+            rec.progress.close()
+        results = load_campaign(d)
+        write_outputs(results)
+    return CampaignRun(
+        directory=d,
+        total=len(tasks),
+        reused=len(existing),
+        ran=rec.ran,
+        failed=rec.failed,
+        failing_monitor=rec.fails,
+        corrupt=tuple(tid for tid, _ in corrupt),
+        wall_s=time.monotonic() - t_start,
+        results=results,
+    )
 
+
+def _connect_and_create(d: Path, scheduler: str | None) -> Any:
+    """The Dask client of ``scheduler`` (if given; before anything is written), then the
+    directory ``d`` created; returns the client (``None`` without a scheduler)."""
+    client = _connect(scheduler) if scheduler else None
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        if client is not None:
+            client.close()
+        raise ScenarioError("-o", str(d), f"a directory that can be created ({exc})") from None
+    return client
+
+
+def _check_run_options(executor: str, scheduler: str | None, workers: int | None) -> None:
+    """The executor, its scheduler and the number of workers (before anything is read)."""
     if executor not in (*EXECUTORS, "inline"):
         raise OptionError("executor", executor, list(EXECUTORS))
     if scheduler and executor != "dask":
@@ -222,93 +271,103 @@ def run_campaign(
         isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
     ):
         raise ScenarioError("--workers", workers, "a positive integer")
-    tasks = campaign.tasks()
-    d = Path(directory)
-    if d.exists() and not d.is_dir():
-        raise ScenarioError("-o", str(d), "a directory (a file of that name exists)")
-    replace = _check_same_campaign(campaign, d, force)  # before anything is written
-    t_start = time.monotonic()
-    client = _connect(scheduler) if scheduler else None  # before anything is written
-    try:
-        d.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        if client is not None:
-            client.close()
-        raise ScenarioError("-o", str(d), f"a directory that can be created ({exc})") from None
-    with _DirLock(d), contextlib.ExitStack() as stack:
-        if client is not None:
-            stack.callback(client.close)
-        tdir = d / "tasks"
-        tdir.mkdir(exist_ok=True)
-        for stale in tdir.glob(".*.tmp"):  # a write interrupted by a kill (we hold the lock)
-            stale.unlink(missing_ok=True)
-        _check_same_campaign(campaign, d, force)  # again, under the lock
-        if replace:  # --force over another campaign: its records go
-            ours = {f"{t.task_id}.json" for t in tasks}
-            for f in tdir.glob("*.json"):
-                if f.name not in ours:
-                    f.unlink(missing_ok=True)
-        _write_manifest(campaign, tasks, d)
-        existing: dict[str, dict[str, Any]] = {}
-        corrupt: list[tuple[str, str]] = []
-        for t in tasks:
-            state, rec, why = _record_state(tdir / f"{t.task_id}.json")
-            if state == "corrupt":
-                corrupt.append((t.task_id, why))
-            if rec is not None and not (retry_failed and rec["status"] != "ok"):
-                existing[t.task_id] = rec
-        if corrupt:
-            shown = ", ".join(f"tasks/{tid}.json ({why})" for tid, why in corrupt[:5])
-            more = f" and {len(corrupt) - 5} more" if len(corrupt) > 5 else ""
-            print(
-                f"warning: campaign {campaign.name}: {len(corrupt)} corrupt task record(s) in "
-                f"{d}, run again: {shown}{more}",
-                file=stream or sys.stderr,
-            )
-        # grouped by OCP structure (stable), so that a worker's consecutive tasks reuse its OCP
-        todo = [
-            _payload(campaign, t)
-            for t in sorted(
-                (t for t in tasks if t.task_id not in existing),
-                key=lambda t: _structure_key(
-                    "ocp", t.scenario, _OCP_PARTS, {"controller": t.controller}
-                )[1],
-            )
-        ]
-        prog = _Progress(campaign.name, len(tasks), len(existing), progress, stream)
-        counts = {"ran": 0, "failed": 0, "fails": 0}
-        n = workers or default_workers()
 
-        def on_record(rec: dict[str, Any]) -> None:
-            atomic_write_text(tdir / f"{rec['task_id']}.json", dumps(rec, indent=1) + "\n")
-            counts["ran"] += 1
-            counts["failed"] += rec["status"] != "ok"
-            counts["fails"] += rec.get("verdict") == "fails"
-            prog.update(rec)
 
-        try:
-            if todo:
-                if executor == "local":
-                    _run_local(todo, n, on_record)
-                elif executor == "dask":
-                    _run_dask(todo, n, client, on_record)
-                else:
-                    _run_inline(todo, on_record)
-        finally:
-            prog.close()
-        results = load_campaign(d)
-        write_outputs(results)
-    return CampaignRun(
-        directory=d,
-        total=len(tasks),
-        reused=len(existing),
-        ran=counts["ran"],
-        failed=counts["failed"],
-        failing_monitor=counts["fails"],
-        corrupt=tuple(tid for tid, _ in corrupt),
-        wall_s=time.monotonic() - t_start,
-        results=results,
+def _prepare_directory(
+    campaign: Campaign, tasks: Sequence[TaskSpec], d: Path, *, force: bool, replace: bool
+) -> Path:
+    """Under the lock: DIR/tasks without interrupted writes, the campaign checked again, another
+    campaign's records removed (``--force``), the manifest written; returns DIR/tasks."""
+    tdir = d / "tasks"
+    tdir.mkdir(exist_ok=True)
+    for stale in tdir.glob(".*.tmp"):  # a write interrupted by a kill (we hold the lock)
+        stale.unlink(missing_ok=True)
+    _check_same_campaign(campaign, d, force)  # again, under the lock
+    if replace:  # --force over another campaign: its records go
+        ours = {f"{t.task_id}.json" for t in tasks}
+        for f in tdir.glob("*.json"):
+            if f.name not in ours:
+                f.unlink(missing_ok=True)
+    _write_manifest(campaign, tasks, d)
+    return tdir
+
+
+def _existing_records(
+    tasks: Sequence[TaskSpec], tdir: Path, retry_failed: bool
+) -> tuple[dict[str, dict[str, Any]], list[tuple[str, str]]]:
+    """The records to keep (by task id; failed ones too unless ``retry_failed``) and the
+    corrupt ones (task id, why)."""
+    existing: dict[str, dict[str, Any]] = {}
+    corrupt: list[tuple[str, str]] = []
+    for t in tasks:
+        state, rec, why = _record_state(tdir / f"{t.task_id}.json")
+        if state == "corrupt":
+            corrupt.append((t.task_id, why))
+        if rec is not None and not (retry_failed and rec["status"] != "ok"):
+            existing[t.task_id] = rec
+    return existing, corrupt
+
+
+def _warn_corrupt(c: Campaign, d: Path, corrupt: list[tuple[str, str]], stream: Any) -> None:
+    """One ``warning:`` line naming (the first five of) the corrupt records, run again."""
+    shown = ", ".join(f"tasks/{tid}.json ({why})" for tid, why in corrupt[:5])
+    more = f" and {len(corrupt) - 5} more" if len(corrupt) > 5 else ""
+    print(
+        f"warning: campaign {c.name}: {len(corrupt)} corrupt task record(s) in "
+        f"{d}, run again: {shown}{more}",
+        file=stream or sys.stderr,
     )
+
+
+def _todo(
+    campaign: Campaign, tasks: Sequence[TaskSpec], existing: Mapping[str, Any]
+) -> list[dict[str, Any]]:
+    """The payloads of the tasks without a record, grouped by OCP structure (stable), so that
+    a worker's consecutive tasks reuse its OCP."""
+    return [
+        _payload(campaign, t)
+        for t in sorted(
+            (t for t in tasks if t.task_id not in existing),
+            key=lambda t: _structure_key(
+                "ocp", t.scenario, _OCP_PARTS, {"controller": t.controller}
+            )[1],
+        )
+    ]
+
+
+class _Recorder:
+    """Writes each record atomically to DIR/tasks/<id>.json as it arrives, counts it and
+    advances the progress line."""
+
+    def __init__(self, tdir: Path, progress: _Progress) -> None:
+        self.tdir, self.progress = tdir, progress
+        self.ran = self.failed = self.fails = 0
+
+    def __call__(self, rec: dict[str, Any]) -> None:
+        from drmpc_verify.io import atomic_write_text
+        from drmpc_verify.jsonio import dumps
+
+        atomic_write_text(self.tdir / f"{rec['task_id']}.json", dumps(rec, indent=1) + "\n")
+        self.ran += 1
+        self.failed += rec["status"] != "ok"
+        self.fails += rec.get("verdict") == "fails"
+        self.progress.update(rec)
+
+
+def _dispatch(
+    executor: str,
+    todo: list[dict[str, Any]],
+    n: int,
+    client: Any,
+    on_record: Callable[[dict[str, Any]], None],
+) -> None:
+    """Run the payloads on the executor (``local``, ``dask`` or ``inline``)."""
+    if executor == "local":
+        _run_local(todo, n, on_record)
+    elif executor == "dask":
+        _run_dask(todo, n, client, on_record)
+    else:
+        _run_inline(todo, on_record)
 
 
 def _write_manifest(c: Campaign, tasks: Sequence[TaskSpec], d: Path) -> None:

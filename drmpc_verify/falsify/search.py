@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -70,8 +71,6 @@ __all__ = [
 ]
 
 
-# Long by design: the Hypothesis test function is a closure over the search state (budget,
-# best margin, progress, the refuting example); the phases (generate, target, shrink) share it.
 def falsify(
     name: str,
     *,
@@ -104,10 +103,6 @@ def falsify(
     -------
     FalsifyResult
     """
-    from hypothesis import HealthCheck, Phase, Verbosity, given, reject, settings, target
-    from hypothesis import seed as hseed
-    from hypothesis.errors import Flaky, Unsatisfiable
-
     c = get_claim(name)
     if not isinstance(budget, int) or isinstance(budget, bool) or budget < 1:
         raise OptionError("--budget", budget, "an integer >= 1")
@@ -117,16 +112,85 @@ def falsify(
         duration = check_duration_all(duration, search_deltas(c, base), name="duration")
     strat = claim_strategy(name, base, duration=duration)
     sb = 4 * budget + 20 if shrink_budget is None else int(shrink_budget)
-    state: dict[str, Any] = {
-        "tried": 0,
-        "best": math.inf,
-        "fail": None,
-        "after": 0,
-        "cache": {},
-        "errors": 0,
-        "last_error": None,
-    }
+    state = _SearchState(name=name, shrink_budget=sb, progress=progress)
     t0 = time.monotonic()
+    note = _run_search(_hypothesis_test(state, strat, budget, seed), state)
+    fail = state.fail
+    return FalsifyResult(
+        property=name,
+        found=fail is not None,
+        examples_tried=state.tried,
+        counterexample=None if fail is None else fail[0],
+        outcome=None if fail is None else fail[1],
+        seed=seed,
+        budget=budget,
+        elapsed=time.monotonic() - t0,
+        base=base_label,
+        statement=c.statement,
+        reference=c.reference,
+        kind=c.kind,
+        note=note or c.note,
+    )
+
+
+@dataclass(slots=True, kw_only=True)
+class _SearchState:
+    """What the search has seen: the evaluations (by scenario digest), the best margin, the
+    refuting example, the evaluations spent shrinking and the examples that could not run."""
+
+    name: str
+    shrink_budget: int
+    progress: Callable[[dict[str, Any]], None] | None
+    tried: int = 0
+    best: float = math.inf
+    fail: tuple[Scenario, Outcome] | None = None
+    after: int = 0
+    cache: dict[str, Outcome] = field(default_factory=dict)
+    errors: int = 0
+    last_error: str | None = None
+
+    def examine(self, sc: Scenario) -> None:
+        """The body of the Hypothesis test: evaluate the claim on ``sc`` (once per scenario),
+        guide the search by the normalized margin, raise :class:`_Refuted` on a failure."""
+        from hypothesis import reject, target
+
+        key = sc.digest()
+        if key in self.cache:
+            out = self.cache[key]
+        else:
+            if self.fail is not None and self.after >= self.shrink_budget:
+                return  # shrink budget spent: treat further candidates as passing
+            try:
+                out = evaluate_claim(self.name, sc)
+            except DrmpcError as exc:  # an example the toolkit cannot run is not a counterexample
+                self.errors += 1
+                self.last_error = f"{type(exc).__name__}: {exc}"
+                reject()
+            self.cache[key] = out
+            self.tried += 1
+            if self.fail is not None:
+                self.after += 1
+        if math.isfinite(out.normalized):
+            target(-float(out.normalized), label="negated normalized margin")
+            self.best = min(self.best, out.margin)
+        if self.progress is not None:
+            self.progress(
+                {
+                    "tried": self.tried,
+                    "best_margin": self.best,
+                    "found": self.fail is not None or out.failed,
+                }
+            )
+        if out.failed:
+            self.fail = (sc, out)
+            raise _Refuted(out.margin)
+
+
+def _hypothesis_test(state: _SearchState, strat: Any, budget: int, seed: int) -> Any:
+    """``state.examine`` as a Hypothesis test over ``strat``: ``budget`` examples, seeded, no
+    database, generation then targeting then shrinking, quiet."""
+    from hypothesis import HealthCheck, Phase, Verbosity, given, settings
+    from hypothesis import seed as hseed
 
     @settings(
         database=None,
@@ -142,36 +206,15 @@ def falsify(
     @hseed(seed)
     @given(strat)
     def search(sc: Scenario) -> None:
-        key = sc.digest()
-        if key in state["cache"]:
-            out = state["cache"][key]
-        else:
-            if state["fail"] is not None and state["after"] >= sb:
-                return  # shrink budget spent: treat further candidates as passing
-            try:
-                out = evaluate_claim(name, sc)
-            except DrmpcError as exc:  # an example the toolkit cannot run is not a counterexample
-                state["errors"] += 1
-                state["last_error"] = f"{type(exc).__name__}: {exc}"
-                reject()
-            state["cache"][key] = out
-            state["tried"] += 1
-            if state["fail"] is not None:
-                state["after"] += 1
-        if math.isfinite(out.normalized):
-            target(-float(out.normalized), label="negated normalized margin")
-            state["best"] = min(state["best"], out.margin)
-        if progress is not None:
-            progress(
-                {
-                    "tried": state["tried"],
-                    "best_margin": state["best"],
-                    "found": state["fail"] is not None or out.failed,
-                }
-            )
-        if out.failed:
-            state["fail"] = (sc, out)
-            raise _Refuted(out.margin)
+        state.examine(sc)
+
+    return search
+
+
+def _run_search(search: Callable[[], None], state: _SearchState) -> str:
+    """Run the Hypothesis test; the note on how it ended (flaky replay, nothing valid drawn,
+    examples that could not run), ``""`` when it ended normally."""
+    from hypothesis.errors import Flaky, Unsatisfiable
 
     note = ""
     try:
@@ -186,29 +229,14 @@ def falsify(
     except Unsatisfiable:
         note = "no valid example could be generated (every draw was rejected)"
     except BaseException as exc:  # Hypothesis wraps the test's errors in ExceptionGroups
-        if state["fail"] is None:
+        if state.fail is None:
             raise
         note = f"search ended with {type(exc).__name__}; the last counterexample seen is kept"
-    if state["errors"]:
+    if state.errors:
         note = (note + "; " if note else "") + (
-            f"{state['errors']} examples could not be run (last: {state['last_error']})"
+            f"{state.errors} examples could not be run (last: {state.last_error})"
         )
-    fail = state["fail"]
-    return FalsifyResult(
-        property=name,
-        found=fail is not None,
-        examples_tried=state["tried"],
-        counterexample=None if fail is None else fail[0],
-        outcome=None if fail is None else fail[1],
-        seed=seed,
-        budget=budget,
-        elapsed=time.monotonic() - t0,
-        base=base_label,
-        statement=c.statement,
-        reference=c.reference,
-        kind=c.kind,
-        note=note or c.note,
-    )
+    return note
 
 
 def write_counterexample(

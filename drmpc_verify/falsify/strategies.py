@@ -326,9 +326,10 @@ _POLES = (
 _L1S = (15.0, 10.0, 20.0, 5.0, 30.0)
 
 
-# Long by design: one Hypothesis composite draws the design in the order its conditions
-# depend on each other (weights, gains, horizon, observer, eta, then varrho/eps inside the
-# certificate's feasible sets); split, the pieces would pass `draw` and a dozen values around.
+# The steps below take ``draw`` and are called in this order by one composite, rather than
+# being composites of their own: a composite adds a labelled span to every example, and the
+# spans steer Hypothesis' mutator and shrinker, so the same seed would no longer draw (or
+# shrink to) the same designs, and the stored counterexamples would not be found again.
 @st.composite
 def certified_scenarios(
     draw: Any,
@@ -382,6 +383,55 @@ def certified_scenarios(
     d = copy.deepcopy(b.to_dict())
     d.pop("design", None)
     d["reading"] = {"tightening": tightening, "lambda_r": lambda_r, "compensation": compensation}
+    _draw_weights_and_gains(draw, d, b, vary_weights=vary_weights, vary_gains=vary_gains)
+    hz = draw(horizons(horizon_choices or [(b.horizon.T, b.horizon.delta)]))
+    d["horizon"] = {"T": hz[0], "delta": hz[1]}
+    if vary_reference:
+        d["reference"]["vr"] = draw(st.sampled_from((b.reference.vr, 0.01, 0.02, 0.0)))
+        d["reference"]["wr"] = draw(st.sampled_from((b.reference.wr, 0.0, 0.02, 0.1)))
+    observers, disturbance_models = _default_space(observers, disturbance_models)
+    kind = draw(st.sampled_from(list(observers)))
+    exo = observer_type(kind).exosystem
+    d["observer"] = _draw_observer(draw, b, kind, exo)
+    dur = float(duration) if duration is not None else b.simulation.duration
+    d["simulation"] = {"duration": _round_duration(dur, hz[1])}
+    # a placeholder disturbance to build the structural scenario
+    d["disturbance"] = {"model": "constant", "eta": 1e-6, "value": 0.0}
+    sc0 = Scenario.from_dict(d)
+    vmax = varrho_ceiling(sc0)
+    assume(vmax > 0)
+    frac = draw(eta_fraction if eta_fraction is not None else fractions(lo_pct=5, hi_pct=95))
+    d["disturbance"] = _draw_disturbance(draw, sc0, exo, frac * vmax, disturbance_models)
+    sc1 = Scenario.from_dict(d)
+    varrho, eps = _draw_design_values(draw, sc1, 0.5 * (1.0 + frac) * vmax)
+    sc2 = sc1.replace({"design.varrho": float(varrho), "design.eps": float(eps)})
+    assume(_analyse(sc2).verdict == "holds")
+    return sc2
+
+
+def _default_space(
+    observers: Sequence[str] | None, disturbance_models: Sequence[str] | None
+) -> tuple[Sequence[str], Sequence[str]]:
+    """The observers and DOB (14) disturbance models drawn from when not given: those the
+    certificate can handle in this build (:func:`harmonic_certifiable`)."""
+    if observers is None:
+        observers = tuple(
+            o.name for o in observer_types() if harmonic_certifiable() or not o.exosystem
+        )
+    if disturbance_models is None:
+        disturbance_models = (
+            ("constant", "bounded", "harmonic")
+            if harmonic_certifiable()
+            else ("constant", "bounded")
+        )
+    return observers, disturbance_models
+
+
+def _draw_weights_and_gains(
+    draw: Any, d: dict[str, Any], b: Scenario, *, vary_weights: bool, vary_gains: bool
+) -> None:
+    """Into ``d``: the weights ``(P, Q)`` and the terminal gains inside Lemma 1's interval
+    (kept from ``b`` when not varied, then required to lie inside it)."""
     if vary_weights:
         P, Q = draw(weights())
         d["weights"] = {"P": list(P), "Q": list(Q)}
@@ -397,23 +447,11 @@ def certified_scenarios(
         for i, k in enumerate((b.terminal.k1, b.terminal.k2)):
             iv = gain_interval(P[i], Q[i])
             assume(iv is not None and iv[0] < k < iv[1])
-    hz = draw(horizons(horizon_choices or [(b.horizon.T, b.horizon.delta)]))
-    d["horizon"] = {"T": hz[0], "delta": hz[1]}
-    if vary_reference:
-        d["reference"]["vr"] = draw(st.sampled_from((b.reference.vr, 0.01, 0.02, 0.0)))
-        d["reference"]["wr"] = draw(st.sampled_from((b.reference.wr, 0.0, 0.02, 0.1)))
-    if observers is None:
-        observers = tuple(
-            o.name for o in observer_types() if harmonic_certifiable() or not o.exosystem
-        )
-    if disturbance_models is None:
-        disturbance_models = (
-            ("constant", "bounded", "harmonic")
-            if harmonic_certifiable()
-            else ("constant", "bounded")
-        )
-    kind = draw(st.sampled_from(list(observers)))
-    exo = observer_type(kind).exosystem
+
+
+def _draw_observer(draw: Any, b: Scenario, kind: str, exo: bool) -> dict[str, Any]:
+    """The ``[observer]`` table of type ``kind``: DOB (14)'s gain ``L1`` (the base's first)
+    or DOB (19)'s poles (the base's, else the paper's, first) on the paper's exosystem."""
     if not exo:
         L1 = draw(
             st.sampled_from(
@@ -422,49 +460,51 @@ def certified_scenarios(
                 else _L1S
             )
         )
-        d["observer"] = {"type": kind, "L1": L1}
-    else:
-        paper19 = preset("paper-dob19").observer
-        o19 = b.observer if b.observer.kind == kind else paper19
-        poles = draw(
-            st.sampled_from(
-                (tuple(z.real for z in o19.poles),)
-                + tuple(p for p in _POLES if p != tuple(z.real for z in o19.poles))
-            )
+        return {"type": kind, "L1": L1}
+    paper19 = preset("paper-dob19").observer
+    o19 = b.observer if b.observer.kind == kind else paper19
+    poles = draw(
+        st.sampled_from(
+            (tuple(z.real for z in o19.poles),)
+            + tuple(p for p in _POLES if p != tuple(z.real for z in o19.poles))
         )
-        d["observer"] = {
-            "type": kind,
-            "frequencies": list(o19.frequencies),
-            "C": list(o19.C),
-            "poles": list(poles),
-        }
-    if duration is not None:
-        d["simulation"] = {"duration": float(duration)}
-    else:
-        d["simulation"] = {"duration": b.simulation.duration}
-    # a placeholder disturbance to build the structural scenario
-    d["disturbance"] = {"model": "constant", "eta": 1e-6, "value": 0.0}
-    d["simulation"]["duration"] = _round_duration(d["simulation"]["duration"], hz[1])
-    sc0 = Scenario.from_dict(d)
-    vmax = varrho_ceiling(sc0)
-    assume(vmax > 0)
-    frac = draw(eta_fraction if eta_fraction is not None else fractions(lo_pct=5, hi_pct=95))
+    )
+    return {
+        "type": kind,
+        "frequencies": list(o19.frequencies),
+        "C": list(o19.C),
+        "poles": list(poles),
+    }
+
+
+def _draw_disturbance(
+    draw: Any, sc0: Scenario, exo: bool, level: float, models: Sequence[str]
+) -> dict[str, Any]:
+    """A disturbance in the class of ``sc0``'s observer whose bound is ``level`` (a fraction of
+    the ceiling of ``varrho``), itself for DOB (14) (with ``sup|d'| / L1 < eta``, (15)), and
+    divided by ``1 + peak`` of ``e^{At}`` for DOB (19) (the transient bound (32))."""
     if not exo:
-        eta = frac * vmax
+        eta = level
         L1 = sc0.observer.L1
-        dist = draw(disturbances(sc0, eta=eta, models=disturbance_models, rate_max=eta * float(L1)))  # type: ignore[arg-type]
+        dist = draw(disturbances(sc0, eta=eta, models=models, rate_max=eta * float(L1)))  # type: ignore[arg-type]
         if dist["model"] == "harmonic":
             D = sum(abs(t["amplitude"] * t["frequency"]) for t in dist["terms"])
             assume(D / float(L1) < eta)  # type: ignore[arg-type]
     else:
         peak = _peak_of(sc0)
-        eta = frac * vmax / (1.0 + peak)
+        eta = level / (1.0 + peak)
         dist = draw(disturbances(sc0, eta=eta))
-    d["disturbance"] = dist
-    sc1 = Scenario.from_dict(d)
-    # eps at which varrho's feasible set is [v_mid, ...]: Lemma 3 (2) / Lemma 4 binding at
-    # v_mid, half-way between eta's lower bound (frac * vmax) and the ceiling
-    an = _analyse(sc1, eps=_eps_for(sc1, 0.5 * (1.0 + frac) * vmax))
+    return dist
+
+
+def _draw_design_values(draw: Any, sc1: Scenario, v_mid: float) -> tuple[float, float]:
+    """``varrho`` inside ``analyse(sc1, eps=eps0).feasible_varrho``, then ``eps`` inside
+    ``analyse(sc1, varrho=varrho).feasible_eps`` (the module notes).
+
+    ``eps0`` is the ``eps`` at which varrho's feasible set starts at ``v_mid``: Lemma 3 (2) /
+    Lemma 4 binding there, half-way between eta's lower bound and the ceiling.
+    """
+    an = _analyse(sc1, eps=_eps_for(sc1, v_mid))
     feas = an.feasible_varrho
     assume(bool(feas))
     iv = feas[draw(st.integers(0, len(feas) - 1))] if len(feas) > 1 else feas[0]
@@ -476,9 +516,7 @@ def certified_scenarios(
     ie = fe[draw(st.integers(0, len(fe) - 1))] if len(fe) > 1 else fe[0]
     f_e = draw(fractions())
     eps = ie[0] + f_e * (ie[1] - ie[0])
-    sc2 = sc1.replace({"design.varrho": float(varrho), "design.eps": float(eps)})
-    assume(_analyse(sc2).verdict == "holds")
-    return sc2
+    return varrho, eps
 
 
 _ANALYSES: dict[tuple[str, float | None, float | None], Any] = {}
