@@ -51,9 +51,13 @@ __all__ = [
 class Signal(Protocol):
     """A scalar disturbance ``d_v(t)`` with its derivative (both vectorised in ``t``)."""
 
-    def value(self, t: Any) -> Any: ...
+    def value(self, t: Any) -> Any:
+        """``d_v(t)`` (m/s) at the time(s) ``t`` (s): a float or an array of ``t``'s shape."""
+        ...
 
-    def derivative(self, t: Any) -> Any: ...
+    def derivative(self, t: Any) -> Any:
+        """``d_v'(t)`` (m/s^2) at the time(s) ``t`` (s), the rate of Proposition 1."""
+        ...
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -72,6 +76,18 @@ class SumOfSines:
     kind: str = "harmonic"
 
     def value(self, t: Any) -> Any:
+        """``d(t) = offset + sum_i A_i sin(c_i t + phi_i)``.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time(s) (s).
+
+        Returns
+        -------
+        float or ndarray
+            ``d(t)`` (m/s), a float for a scalar ``t``, else an array of ``t``'s shape.
+        """
         t = np.asarray(t, dtype=float)
         out = np.full(t.shape, self.offset)
         for A, c, ph in zip(self.amplitudes, self.frequencies, self.phases, strict=True):
@@ -79,6 +95,18 @@ class SumOfSines:
         return out if out.ndim else float(out)
 
     def derivative(self, t: Any) -> Any:
+        """``d'(t) = sum_i A_i c_i cos(c_i t + phi_i)``.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time(s) (s).
+
+        Returns
+        -------
+        float or ndarray
+            ``d'(t)`` (m/s^2), a float for a scalar ``t``, else an array of ``t``'s shape.
+        """
         t = np.asarray(t, dtype=float)
         out = np.zeros(t.shape)
         for A, c, ph in zip(self.amplitudes, self.frequencies, self.phases, strict=True):
@@ -87,14 +115,30 @@ class SumOfSines:
 
     @property
     def sup_abs(self) -> float:
+        """Triangle-inequality bound ``|offset| + sum|A_i|`` on ``sup_t |d(t)|`` (m/s).
+
+        Compared with ``eta`` of Assumption 1; attained when there is a single term.
+        """
         return abs(self.offset) + float(sum(abs(a) for a in self.amplitudes))
 
     @property
     def sup_rate(self) -> float:
+        """Triangle-inequality bound ``sum|A_i c_i|`` on ``sup_t |d'(t)|`` (m/s^2).
+
+        The rate that enters the ISS bound of Proposition 1 (DOB (14)).
+        """
         pairs = zip(self.amplitudes, self.frequencies, strict=True)
         return float(sum(abs(a * c) for a, c in pairs))
 
     def to_dict(self) -> dict[str, Any]:
+        """The signal as a JSON-safe dictionary.
+
+        Returns
+        -------
+        dict
+            ``kind``, ``form``, ``offset``, the term lists and the bounds ``sup_abs_bound`` and
+            ``sup_rate_bound``.
+        """
         return {
             "kind": self.kind,
             "form": "offset + sum A sin(c t + phi)",
@@ -121,9 +165,33 @@ class CallableSignal:
     name: str = "callable"
 
     def value(self, t: Any) -> Any:
+        """``d(t)``: the wrapped ``fn`` applied to ``t``.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time(s) (s).
+
+        Returns
+        -------
+        float or ndarray
+            ``fn(t)`` (m/s).
+        """
         return self.fn(t)
 
     def derivative(self, t: Any) -> Any:
+        """``d'(t)``: ``dfn(t)``, or a central difference of ``fn`` with ``h = 1e-6``.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Time(s) (s).
+
+        Returns
+        -------
+        float or ndarray
+            ``d'(t)`` (m/s^2); the difference quotient is for reporting only.
+        """
         if self.dfn is not None:
             return self.dfn(t)
         t = np.asarray(t, dtype=float)
@@ -131,6 +199,13 @@ class CallableSignal:
         return (np.asarray(self.fn(t + h)) - np.asarray(self.fn(t - h))) / (2 * h)
 
     def to_dict(self) -> dict[str, Any]:
+        """The signal as a JSON-safe dictionary: ``{"kind": "callable", "name": name}``.
+
+        Returns
+        -------
+        dict
+            The functions themselves are not serialised.
+        """
         return {"kind": "callable", "name": self.name}
 
 
@@ -142,7 +217,38 @@ def bounded_random_signal(
     n_terms: int = 8,
     freq_range: tuple[float, float] = (0.05, 1.0),
 ) -> SumOfSines:
-    """Seeded random smooth signal, ``|d| <= eta`` and ``|d'| <= rate_bound`` by construction."""
+    """Seeded random smooth signal, ``|d| <= eta`` and ``|d'| <= rate_bound`` by construction.
+
+    ``d(t) = kappa sum_i a_i sin(c_i t + phi_i)`` with ``a_i ~ U(-1, 1)``,
+    ``c_i ~ U(freq_range)``, ``phi_i ~ U(0, 2 pi)`` and
+    ``kappa = min(eta / sum|a_i|, rate_bound / sum|a_i c_i|)`` (shaved by ``1e-12`` relative so
+    that the bounds also hold in floating point).
+
+    Parameters
+    ----------
+    eta : float
+        Bound on ``|d_v|`` of Assumption 1 (m/s), finite and > 0.
+    rate_bound : float
+        Bound on ``|d_v'|`` (m/s^2), finite and >= 0 (Proposition 1); ``0`` gives a constant
+        drawn from ``U(-eta, eta)``.
+    seed : int
+        Seed of NumPy's ``default_rng``: the same seed gives the same signal.
+    n_terms : int, optional
+        Number of sine terms (8 by default).
+    freq_range : (float, float), optional
+        Range of the frequencies ``c_i`` (rad/s), ``(0.05, 1.0)`` by default (slowly varying,
+        Assumption 1).
+
+    Returns
+    -------
+    SumOfSines
+        With ``kind = "bounded-random"``.
+
+    Raises
+    ------
+    ScenarioError
+        If ``eta`` or ``rate_bound`` is out of range.
+    """
     if not (math.isfinite(eta) and eta > 0):
         raise ScenarioError("disturbance.eta", eta, "a finite number > 0", "Assumption 1")
     if not (math.isfinite(rate_bound) and rate_bound >= 0):

@@ -45,7 +45,27 @@ def _xp(xp: Any):
 
 
 def B1(theta, rho: float, xp: Any = None):
-    """Input matrix of (3): ``[[cos, -rho sin], [sin, rho cos], [0, 1]]``."""
+    """Input matrix ``B1(theta)`` of (3): ``[[cos, -rho sin], [sin, rho cos], [0, 1]]``.
+
+    Parameters
+    ----------
+    theta : float or casadi.SX
+        Heading ``theta_f`` of the follower (rad).
+    rho : float
+        Half the wheel base, the offset of the head point (m); 0.0267 m in Sec. VI.
+    xp : module, optional
+        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
+        SX/MX symbols and the result is a CasADi column).
+
+    Returns
+    -------
+    (3, 2) ndarray or casadi.SX
+        ``B1(theta)``; it maps ``u_f = [v_f, omega_f]`` to the head point's velocity.
+
+    Notes
+    -----
+    Implements the input matrix of (3).
+    """
     xp = _xp(xp)
     c, s = xp.cos(theta), xp.sin(theta)
     if xp is np:
@@ -54,7 +74,27 @@ def B1(theta, rho: float, xp: Any = None):
 
 
 def B2(theta, xp: Any = None):
-    """Disturbance direction of (3): ``[cos, sin, 0]^T`` (equal to the first column of B1)."""
+    """Disturbance direction ``B2(theta)`` of (3): ``[cos, sin, 0]^T``.
+
+    It equals the first column of :func:`B1` (the disturbance is matched to ``v_f``).
+
+    Parameters
+    ----------
+    theta : float or casadi.SX
+        Heading ``theta_f`` of the follower (rad).
+    xp : module, optional
+        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
+        SX/MX symbols and the result is a CasADi column).
+
+    Returns
+    -------
+    (3,) ndarray or casadi.SX
+        ``B2(theta)``.
+
+    Notes
+    -----
+    Implements the disturbance direction of (3).
+    """
     xp = _xp(xp)
     c, s = xp.cos(theta), xp.sin(theta)
     if xp is np:
@@ -63,7 +103,33 @@ def B2(theta, xp: Any = None):
 
 
 def follower_rhs(xi, u, dv, rho: float, xp: Any = None):
-    """Right-hand side of (3): ``B1(theta) u + B2(theta) d_v``.  With ``dv = 0`` this is (7)/(25)."""
+    """Right-hand side of (3): ``B1(theta) u + B2(theta) d_v``.
+
+    With ``dv = 0`` this is the nominal system (7), the dynamics (25) of Problem 1.
+
+    Parameters
+    ----------
+    xi : (3,) array_like or casadi.SX
+        Follower pose ``xi_f = [x_f, y_f, theta_f]`` (m, m, rad).
+    u : (2,) array_like or casadi.SX
+        Input ``u_f = [v_f, omega_f]`` (m/s, rad/s).
+    dv : float or casadi.SX
+        Disturbance ``d_v`` on the forward speed (m/s), Assumption 1.
+    rho : float
+        Half the wheel base, the offset of the head point (m); 0.0267 m in Sec. VI.
+    xp : module, optional
+        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
+        SX/MX symbols and the result is a CasADi column).
+
+    Returns
+    -------
+    (3,) ndarray or casadi.SX
+        ``xi_f'``.
+
+    Notes
+    -----
+    Implements (3); (7) with ``dv = 0``.
+    """
     xp = _xp(xp)
     th = xi[2]
     c, s = xp.cos(th), xp.sin(th)
@@ -76,7 +142,29 @@ def follower_rhs(xi, u, dv, rho: float, xp: Any = None):
 
 
 def reference_rhs(xi_r, vr, wr, xp: Any = None):
-    """Right-hand side of (1)."""
+    """Right-hand side of the reference unicycle (1).
+
+    Parameters
+    ----------
+    xi_r : (3,) array_like or casadi.SX
+        Reference pose ``xi_r = [x_r, y_r, theta_r]`` (m, m, rad).
+    vr : float or casadi.SX
+        Reference forward speed ``v_r`` (m/s); 0.015 in Sec. VI.
+    wr : float or casadi.SX
+        Reference turn rate ``omega_r`` (rad/s); 0.04 in Sec. VI.
+    xp : module, optional
+        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
+        SX/MX symbols and the result is a CasADi column).
+
+    Returns
+    -------
+    (3,) ndarray or casadi.SX
+        ``xi_r' = [v_r cos theta_r, v_r sin theta_r, omega_r]``.
+
+    Notes
+    -----
+    Implements (1).
+    """
     xp = _xp(xp)
     th = xi_r[2]
     if xp is np:
@@ -118,10 +206,30 @@ def reference_pose(t, pose0, vr: float, wr: float) -> np.ndarray:
 
 
 def rotation(theta, convention: str = "body", xp: Any = None):
-    """Rotation used in (4).
+    """Rotation ``R(theta_f)`` used in (4), under one of the frame conventions.
 
     ``"printed"``: ``R = [[c, -s], [s, c]]`` as in the paper;
-    ``"body"``: its transpose ``[[c, s], [-s, c]]``, the convention under which (6) holds.
+    ``"body"``: its transpose ``[[c, s], [-s, c]]``, the convention under which (6) holds
+    (ambiguity A, see the module docstring).
+
+    Parameters
+    ----------
+    theta : float or casadi.SX
+        Heading ``theta_f`` of the follower (rad).
+    convention : {"body", "printed"}, optional
+        Which reading of ``R`` (one of :data:`FRAME_CONVENTIONS`); ``"body"`` by default.
+    xp : module, optional
+        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
+        SX/MX symbols and the result is a CasADi column).
+
+    Returns
+    -------
+    (2, 2) ndarray or casadi.SX
+        ``R(theta)``.
+
+    Notes
+    -----
+    Implements the rotation of (4).
     """
     xp = _xp(xp)
     c, s = xp.cos(theta), xp.sin(theta)
@@ -135,6 +243,29 @@ def tracking_error(xi_f, xi_r, convention: str = "body", xp: Any = None):
     """Tracking error (4)-(5): ``(p_rf, theta_rf)``.
 
     Works row-wise on ``(n, 3)`` NumPy arrays too.
+
+    Parameters
+    ----------
+    xi_f : (3,) or (n, 3) array_like, or casadi.SX
+        Follower pose(s) ``[x_f, y_f, theta_f]`` (m, m, rad).
+    xi_r : (3,) or (n, 3) array_like, or casadi.SX
+        Reference pose(s) ``[x_r, y_r, theta_r]``, same shape as ``xi_f``.
+    convention : {"body", "printed"}, optional
+        Frame convention of :func:`rotation` (ambiguity A); ``"body"`` by default.
+    xp : module, optional
+        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
+        SX/MX symbols and the result is a CasADi column).
+
+    Returns
+    -------
+    p_rf : (2,) or (n, 2) ndarray, or casadi.SX
+        ``R(theta_f)(p_r - p_f)`` of (4) (m).
+    theta_rf : float or (n,) ndarray, or casadi.SX
+        ``theta_r - theta_f`` of (5) (rad), not wrapped.
+
+    Notes
+    -----
+    Implements (4)-(5).
     """
     xp = _xp(xp)
     if xp is np:
@@ -163,6 +294,36 @@ def error_rhs_eq6(
     ``"body"`` convention (``-[d_v, 0]``); ``+1`` with the printed
     ``R(theta_f) B2(theta_f) d_v`` is available through
     :mod:`drmpc_verify.certify.conditions` for the consistency check.
+
+    Parameters
+    ----------
+    p_rf : (2,) array_like or casadi.SX
+        Position error ``p_rf = [x, y]`` of (4) (m).
+    theta_rf : float or casadi.SX
+        Heading error ``theta_rf`` of (5) (rad).
+    u : (2,) array_like or casadi.SX
+        Follower input ``u_f = [v_f, omega_f]`` (m/s, rad/s).
+    vr : float or casadi.SX
+        Reference forward speed ``v_r`` (m/s).
+    dv : float or casadi.SX
+        Disturbance ``d_v`` (m/s), Assumption 1.
+    rho : float
+        Half the wheel base, the offset of the head point (m); 0.0267 m in Sec. VI.
+    disturbance_sign : float, optional
+        Sign with which ``d_v`` enters ``x'``: ``-1`` (default, consistent with (4) in the body
+        frame) or ``+1``.
+    xp : module, optional
+        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
+        SX/MX symbols and the result is a CasADi column).
+
+    Returns
+    -------
+    (2,) ndarray or casadi.SX
+        ``p_rf' = [omega_f y - v_f + v_r cos theta_rf + sign d_v, -omega_f x - rho omega_f + v_r sin theta_rf]``.
+
+    Notes
+    -----
+    Implements (6) (ambiguity A fixes the disturbance term).
     """
     xp = _xp(xp)
     x, y = p_rf[0], p_rf[1]
@@ -175,7 +336,33 @@ def error_rhs_eq6(
 
 
 def error_rhs_eq8(p_rf, theta_rf, u, vr, rho: float, xp: Any = None):
-    """Nominal error dynamics (8): (6) with ``d_v = 0``."""
+    """Nominal error dynamics (8): (6) with ``d_v = 0``.
+
+    Parameters
+    ----------
+    p_rf : (2,) array_like or casadi.SX
+        Nominal position error ``p~_rf = [x, y]`` (m).
+    theta_rf : float or casadi.SX
+        Nominal heading error ``theta~_rf`` (rad).
+    u : (2,) array_like or casadi.SX
+        Nominal input ``u~_f = [v_f, omega_f]`` (m/s, rad/s).
+    vr : float or casadi.SX
+        Reference forward speed ``v_r`` (m/s).
+    rho : float
+        Half the wheel base, the offset of the head point (m); 0.0267 m in Sec. VI.
+    xp : module, optional
+        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
+        SX/MX symbols and the result is a CasADi column).
+
+    Returns
+    -------
+    (2,) ndarray or casadi.SX
+        ``p~_rf'``.
+
+    Notes
+    -----
+    Implements (8), the dynamics Problem 1's cost (10) is evaluated on.
+    """
     return error_rhs_eq6(p_rf, theta_rf, u, vr, 0.0, rho, xp=xp)
 
 

@@ -57,6 +57,27 @@ def gain_interval(p: float, q: float) -> tuple[float, float] | None:
 def lambda_r(a: float, vr: float, varrho: float, reading: str) -> float:
     """``lambda_r = sqrt(2) |vr| / a`` (``"literal"``) or ``/ (a - varrho)`` (``"tightened"``).
 
+    Parameters
+    ----------
+    a : float
+        Forward-speed limit ``a`` of the input set (2) (m/s).
+    vr : float
+        Reference forward speed ``v_r`` (m/s); Lemma 1 uses ``max|v_r|``.
+    varrho : float
+        Design bound ``varrho`` on the DOB estimation error (m/s), used by the tightened reading.
+    reading : {"literal", "tightened"}
+        Reading of ambiguity C (one of :data:`LAMBDA_R_READINGS`).
+
+    Returns
+    -------
+    float
+        ``lambda_r`` (dimensionless).
+
+    Raises
+    ------
+    OptionError
+        If ``reading`` is not one of :data:`LAMBDA_R_READINGS`.
+
     Notes
     -----
     Lemma 1 defines ``lambda_r`` with ``a``; ambiguity C asks whether Problem 1's
@@ -69,7 +90,30 @@ def lambda_r(a: float, vr: float, varrho: float, reading: str) -> float:
 
 
 def r_value(a: float, vr: float, k1: float, k2: float, varrho: float, reading: str) -> float:
-    """``r = (a - varrho)(1 - lambda_r) / sqrt(k1^2 + k2^2)`` of Problem 1 (with ``lambda_f = 1``)."""
+    """``r = (a - varrho)(1 - lambda_r) / sqrt(k1^2 + k2^2)`` of Problem 1 (with ``lambda_f = 1``).
+
+    Parameters
+    ----------
+    a : float
+        Forward-speed limit ``a`` of (2) (m/s).
+    vr : float
+        Reference forward speed ``v_r`` (m/s).
+    k1, k2 : float
+        Terminal-controller gains ``k~1``, ``k~2`` of (13) (1/s).
+    varrho : float
+        Design bound ``varrho`` on the DOB estimation error (m/s).
+    reading : {"literal", "tightened"}
+        Reading of ambiguity C for ``lambda_r`` (see :func:`lambda_r`).
+
+    Returns
+    -------
+    float
+        The state-constraint radius ``r`` (m) of (27)-(28).
+
+    Notes
+    -----
+    Implements the definition of ``r`` below (28).
+    """
     return (a - varrho) * (1.0 - lambda_r(a, vr, varrho, reading)) / math.hypot(k1, k2)
 
 
@@ -78,6 +122,31 @@ def terminal_control(p_rf, theta_rf, k1: float, k2: float, vr: float, rho: float
 
     Under (13) the nominal error dynamics (8) become ``x' = w y - k1 x``,
     ``y' = -w x - k2 y`` (Lemma 4's proof).
+
+    Parameters
+    ----------
+    p_rf : (2,) array_like or casadi.SX
+        Nominal position error ``p~_rf = [x, y]`` (m).
+    theta_rf : float or casadi.SX
+        Nominal heading error ``theta~_rf`` (rad).
+    k1, k2 : float
+        Terminal gains ``k~1``, ``k~2`` (1/s), in the intervals of Lemma 1.
+    vr : float
+        Reference forward speed ``v_r`` (m/s).
+    rho : float
+        Half the wheel base, the offset of the head point (m); 0.0267 m in Sec. VI.
+    xp : module, optional
+        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
+        SX/MX symbols and the result is a CasADi column).
+
+    Returns
+    -------
+    (2,) ndarray or casadi.SX
+        ``u~_f = [v, omega]`` (m/s, rad/s).
+
+    Notes
+    -----
+    Implements (13).
     """
     xp = np if xp is None else xp
     v = k1 * p_rf[0] + vr * xp.cos(theta_rf)
@@ -92,6 +161,33 @@ def tightened_index(u, a: float, rho: float, varrho: float, tightening: str):
 
     ``"shift"``: ``U ⊖ {[varrho, 0]}`` read literally, ``|v + varrho|/a + |w|/b``;
     ``"symmetric"``: ``(|v| + varrho)/a + |w|/b``.
+
+    Parameters
+    ----------
+    u : (2,) or (n, 2) array_like
+        Input(s) ``[v, omega]`` (m/s, rad/s).
+    a : float
+        Forward-speed limit ``a`` of (2) (m/s).
+    rho : float
+        Half the wheel base (m); ``b = a / rho``.
+    varrho : float
+        Design bound ``varrho`` on the DOB estimation error (m/s), the tightening of (26).
+    tightening : {"shift", "symmetric"}
+        Reading of ambiguity B (one of :data:`TIGHTENINGS`).
+
+    Returns
+    -------
+    float or (n,) ndarray
+        The index, row by row.
+
+    Raises
+    ------
+    OptionError
+        If ``tightening`` is not one of :data:`TIGHTENINGS`.
+
+    Notes
+    -----
+    Implements (26) under either reading of ambiguity B.
     """
     if tightening not in TIGHTENINGS:
         raise OptionError("reading.tightening", tightening, list(TIGHTENINGS))
@@ -120,6 +216,14 @@ class Problem1Constants:
     eps_source: str
 
     def to_dict(self) -> dict[str, Any]:
+        """The constants as a JSON-safe dictionary (one key per field).
+
+        Returns
+        -------
+        dict
+            ``varrho``, ``eps``, ``r``, ``lambda_r`` (floats), the two readings and the two sources
+            (strings).
+        """
         return {
             "varrho": self.varrho,
             "eps": self.eps,

@@ -103,7 +103,27 @@ def _gain(L1: float | None) -> float:
 
 
 def q1(xi: Any, L1: float, xp: Any = None) -> Any:
-    """(16): ``q1 = L1 (x cos th + y sin th)``."""
+    """(16): ``q1 = L1 (x cos th + y sin th)``.
+
+    Parameters
+    ----------
+    xi : (3,) array_like or casadi.SX
+        Follower pose ``xi_f = [x, y, theta]`` (m, m, rad).
+    L1 : float
+        Observer gain ``L1`` of (16) (1/s); 15 in Sec. VI.
+    xp : module, optional
+        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
+        SX/MX symbols and the result is a CasADi column).
+
+    Returns
+    -------
+    float or casadi.SX
+        ``q1(xi)`` (m/s).
+
+    Notes
+    -----
+    Implements ``q1`` of (16); ``d^_v = z1 + q1`` in (14).
+    """
     xp = np if xp is None else xp
     return L1 * (xi[0] * xp.cos(xi[2]) + xi[1] * xp.sin(xi[2]))
 
@@ -115,7 +135,30 @@ def ell1(xi: Any, L1: float) -> np.ndarray:
 
 
 def dob14_rhs(z1: float, xi: Any, u: Any, L1: float, rho: float) -> float:
-    """(14): ``z1' = -l1(xi) [B2 (q1 + z1) + B1 u]``; ``dhat_v = z1 + q1``."""
+    """(14): ``z1' = -l1(xi) [B2 (q1 + z1) + B1 u]``; ``dhat_v = z1 + q1``.
+
+    Parameters
+    ----------
+    z1 : float
+        Observer state ``z1`` (m/s).
+    xi : (3,) array_like
+        Follower pose ``xi_f = [x, y, theta]`` (m, m, rad).
+    u : (2,) array_like
+        Applied input ``u_f = [v_f, omega_f]`` (m/s, rad/s).
+    L1 : float
+        Observer gain ``L1`` of (16) (1/s).
+    rho : float
+        Half the wheel base, the offset of the head point (m); 0.0267 m in Sec. VI.
+
+    Returns
+    -------
+    float
+        ``z1'`` (m/s^2).
+
+    Notes
+    -----
+    Implements (14) with ``q1``, ``l1`` of (16).
+    """
     th = xi[2]
     return float(-ell1(xi, L1) @ (B2(th) * (q1(xi, L1) + z1) + B1(th, rho) @ np.asarray(u)))
 

@@ -271,7 +271,22 @@ def _parse_poles(t: dict[str, Any], path: str, m: int) -> tuple[complex, ...]:
 
 
 def exosystem_W(frequencies: Sequence[float]) -> np.ndarray:
-    """``W = blockdiag(W_i)``, ``W_i = [[0, c_i], [-c_i, 0]]`` of (18)."""
+    """``W = blockdiag(W_i)``, ``W_i = [[0, c_i], [-c_i, 0]]`` of (18).
+
+    Parameters
+    ----------
+    frequencies : sequence of float
+        Frequencies ``c_i`` of the exosystem's harmonic blocks (rad/s); ``(2.5, 1.25)`` in Sec. VI.
+
+    Returns
+    -------
+    (2m, 2m) ndarray
+        ``W``, ``m = len(frequencies)``.
+
+    Notes
+    -----
+    Implements ``W`` of (18).
+    """
     m = len(frequencies)
     W = np.zeros((2 * m, 2 * m))
     for i, c in enumerate(frequencies):
@@ -423,13 +438,50 @@ def place_gain_exact(W: Any, C: Any, poles: Sequence[complex]) -> tuple[Fraction
 
 
 def q2(xi, L: np.ndarray, xp: Any = None):
-    """(21): ``q2 = L (x cos th + y sin th)``."""
+    """(21): ``q2 = L (x cos th + y sin th)``.
+
+    Parameters
+    ----------
+    xi : (3,) array_like or casadi.SX
+        Follower pose ``xi_f = [x, y, theta]`` (m, m, rad).
+    L : (2m,) ndarray
+        Observer gain ``L = L2`` of (21)-(22), placed so that ``W - L C`` is Hurwitz.
+    xp : module, optional
+        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
+        SX/MX symbols and the result is a CasADi column).
+
+    Returns
+    -------
+    (2m,) ndarray or casadi.SX
+        ``q2(xi)``.
+
+    Notes
+    -----
+    Implements ``q2`` of (21); ``d^ = z2 + q2`` in (19).
+    """
     xp = np if xp is None else xp
     return L * (xi[0] * xp.cos(xi[2]) + xi[1] * xp.sin(xi[2]))
 
 
 def ell2(xi, L: np.ndarray) -> np.ndarray:
-    """``l2 = dq2/dxi`` (2m, 3), below (21)."""
+    """``l2 = dq2/dxi`` (2m, 3), below (21).
+
+    Parameters
+    ----------
+    xi : (3,) array_like
+        Follower pose ``xi_f = [x, y, theta]`` (m, m, rad).
+    L : (2m,) ndarray
+        Observer gain ``L`` of (21).
+
+    Returns
+    -------
+    (2m, 3) ndarray
+        ``L [cos th, sin th, y cos th - x sin th]`` (outer product).
+
+    Notes
+    -----
+    Implements ``l2 = dq2/dxi`` of (19), with ``q2`` of (21).
+    """
     c, s = math.cos(xi[2]), math.sin(xi[2])
     return np.outer(L, np.array([c, s, xi[1] * c - xi[0] * s]))
 
@@ -437,7 +489,34 @@ def ell2(xi, L: np.ndarray) -> np.ndarray:
 def dob19_rhs(
     z2: np.ndarray, xi, u, W: np.ndarray, L: np.ndarray, C: np.ndarray, rho: float
 ) -> np.ndarray:
-    """(19): ``z2' = (W - l2 B2 C) z2 + W q2 - l2 (B2 C q2 + B1 u)``; ``dhat = z2 + q2``."""
+    """(19): ``z2' = (W - l2 B2 C) z2 + W q2 - l2 (B2 C q2 + B1 u)``; ``dhat = z2 + q2``.
+
+    Parameters
+    ----------
+    z2 : (2m,) ndarray
+        Observer state ``z2``.
+    xi : (3,) array_like
+        Follower pose ``xi_f = [x, y, theta]`` (m, m, rad).
+    u : (2,) array_like
+        Applied input ``u_f = [v_f, omega_f]`` (m/s, rad/s).
+    W : (2m, 2m) ndarray
+        Exosystem matrix of (18) (:func:`exosystem_W`).
+    L : (2m,) ndarray
+        Observer gain of (21).
+    C : (2m,) ndarray
+        Output row of (18), ``d_v = C d``.
+    rho : float
+        Half the wheel base, the offset of the head point (m); 0.0267 m in Sec. VI.
+
+    Returns
+    -------
+    (2m,) ndarray
+        ``z2'``.
+
+    Notes
+    -----
+    Implements (19) with ``q2``, ``l2`` of (21).
+    """
     th = xi[2]
     l2 = ell2(xi, L)
     qq = q2(xi, L)
@@ -459,6 +538,26 @@ def exosystem_state(
     ``R |C_i| sin(c t + psi + atan2(cb, ca))``.  Terms of equal frequency are
     merged; a nonzero term at a frequency that W does not contain (or a
     constant term) makes the disturbance out of the observer's class.
+
+    Parameters
+    ----------
+    dist : Disturbance
+        The scenario's disturbance; only ``model = "harmonic"`` can be in class.
+    frequencies : sequence of float
+        Frequencies ``c_i`` of the exosystem (18) (rad/s), compared exactly with the terms'.
+    C : sequence of float
+        Output row of (18), length ``2 m``.
+    t0 : float, optional
+        Initial time (s), 0 by default.
+
+    Returns
+    -------
+    (2m,) ndarray or None
+        ``d(t0)`` with ``C d(t) = d_v(t)`` for all ``t``, or ``None``.
+
+    Notes
+    -----
+    Solves (18) for the initial state; ``||d(t0)||`` enters Assumption 2.
     """
     if dist.model != "harmonic":
         return None
