@@ -48,14 +48,23 @@ from __future__ import annotations
 import hashlib
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from drmpc_verify.mpc import kkt
 from drmpc_verify.mpc.compile import cached_function
+from drmpc_verify.mpc.kkt import (
+    NewtonResult,
+    clipped,
+    mx_point,
+    stage_kkt,
+    terminal_kkt,
+    verdict,
+)
 from drmpc_verify.mpc.problem import BIG, StageProblem
-from drmpc_verify.mpc.ssn import NewtonResult
 
 __all__ = ["RiccatiSolver"]
 
@@ -85,353 +94,25 @@ class RiccatiSolver:
         tol: float = 1e-10,
         max_iter: int = 10,
     ) -> None:
-        import casadi as ca
-
         self.prob = prob
         self.tol = float(tol)
         self.max_iter = int(max_iter)
-        N, nh, nhN = prob.N, prob.nh, prob.nhN
-        self.N, self.nh, self.nhN = N, nh, nhN
-        sig = prob.sigma
-
-        # ------------------------------------------------------------ row classes
-        xs, us = ca.SX.sym("x", 3), ca.SX.sym("u", 2)
-        xrs, ss = ca.SX.sym("xr", 3), ca.SX.sym("s")
-        _, _, hs = prob.stage(xs, us, xrs, ss)
-        spu = ca.jacobian(hs, us).sparsity()
-        rows_u = set(spu.row())
-        dep_u = [i in rows_u for i in range(nh)]
-        im = [i for i in range(nh) if dep_u[i]]  # mixed rows
-        ip = [i for i in range(nh) if not dep_u[i]]  # pure state rows
-        nm, np_ = len(im), len(ip)
-        nq = max(np_, nhN)  # rows written through the dynamics of a stage (padded)
-        nr = nm + nq
-        self.row_classes = {"mixed": tuple(im), "state": tuple(ip)}
+        self.N, self.nh, self.nhN = prob.N, prob.nh, prob.nhN
+        rows = _row_classes(prob)
+        self.row_classes = {"mixed": rows.im, "state": rows.ip}
         # layout of the flat primal-dual vector W (column-major blocks, as CasADi's vec)
-        shapes = [(5, N), (3, 1), (3, N + 1), (nh, N), (nhN, 1)]
-        o_ = np.cumsum([0] + [r_ * c_ for r_, c_ in shapes]).tolist()
-        nW = int(o_[-1])
-
-        def build() -> dict[str, Any]:
-            # ------------------------------------------------------------ stage derivatives
-            z = ca.SX.sym("z", 5)
-            xn = ca.SX.sym("xn", 3)  # x_{j+1}
-            lam = ca.SX.sym("lam", 3)
-            lamn = ca.SX.sym("lamn", 3)
-            mu = ca.SX.sym("mu", nh)
-            s = ca.SX.sym("s")
-            lb = ca.SX.sym("lb", nh)
-            ub = ca.SX.sym("ub", nh)
-            xr = ca.SX.sym("xr", 3)
-            F, L, h = prob.stage(z[:3], z[3:], xr, s)
-            JF = ca.jacobian(F, z)
-            Jh = ca.jacobian(h, z)
-            gL = sig * ca.gradient(L, z)
-            H = ca.hessian(sig * L - ca.dot(lamn, F) + ca.dot(mu, h), z)[0]
-            E = ca.vertcat(ca.SX.eye(3), ca.SX.zeros(2, 3))
-            stat = gL + E @ lam - JF.T @ lamn + Jh.T @ mu
-            up = mu + (h - ub) > 0
-            lo = mu + (h - lb) < 0
-            act = ca.fmax(up, lo)
-            e = ca.if_else(up, ub - h, ca.if_else(lo, lb - h, ca.SX.zeros(nh)))
-            ncp = mu - ca.fmax(0, mu + h - ub) - ca.fmin(0, mu + h - lb)
-            c = F - xn
-
-            def pad(m: ca.SX, rows: int) -> ca.SX:
-                return ca.vertcat(m, ca.SX.zeros(rows - m.shape[0], m.shape[1])) if rows else m
-
-            Jm = Jh[im, :] if nm else ca.SX.zeros(0, 5)
-            Jp = pad(Jh[ip, :3], nq) if np_ else ca.SX.zeros(nq, 3)
-            ap = pad(act[ip], nq) if np_ else ca.SX.zeros(nq)
-            ep = pad(e[ip], nq) if np_ else ca.SX.zeros(nq)
-            stage_d = ca.Function(
-                "ric_stage",
-                [z, xn, lam, lamn, mu, s, lb, ub, xr],
-                [
-                    ca.densify(JF[:, :3]),
-                    ca.densify(JF[:, 3:]),
-                    ca.densify(H),
-                    ca.densify(gL),
-                    ca.densify(c),
-                    ca.densify(Jm),
-                    ca.densify(act[im] if nm else ca.SX.zeros(0)),
-                    ca.densify(e[im] if nm else ca.SX.zeros(0)),
-                    ca.densify(Jp),
-                    ca.densify(ap),
-                    ca.densify(ep),
-                    ca.densify(Jh[:, :3].T),  # Jx' of every row (multipliers of the dynamics)
-                    ca.fmax(ca.mmax(ca.fabs(stat)), 0),
-                    ca.fmax(ca.mmax(ca.fabs(c)), 0),
-                    ca.fmax(ca.mmax(ca.fabs(ncp)), 0) if nh else ca.SX(0),
-                    L,
-                ],
-                _SX_OPTS,
-            )
-            stage_r = ca.Function(
-                "ric_stage_res",
-                [z, xn, lam, lamn, mu, s, lb, ub, xr],
-                [
-                    ca.fmax(ca.mmax(ca.fabs(stat)), 0),
-                    ca.fmax(ca.mmax(ca.fabs(c)), 0),
-                    ca.fmax(ca.mmax(ca.fabs(ncp)), 0) if nh else ca.SX(0),
-                    L,
-                ],
-                _SX_OPTS,
-            )
-            # ------------------------------------------------------------ terminal
-            xN = ca.SX.sym("xN", 3)
-            muN = ca.SX.sym("muN", nhN)
-            lbN = ca.SX.sym("lbN", nhN)
-            ubN = ca.SX.sym("ubN", nhN)
-            LN, hN = prob.terminal(xN, xr)
-            JhN = ca.jacobian(hN, xN)
-            gLN = sig * ca.gradient(LN, xN)
-            HN = ca.hessian(sig * LN + ca.dot(muN, hN), xN)[0]
-            statN = gLN + lam + JhN.T @ muN
-            upN = muN + (hN - ubN) > 0
-            loN = muN + (hN - lbN) < 0
-            actN = ca.fmax(upN, loN)
-            eN = ca.if_else(upN, ubN - hN, ca.if_else(loN, lbN - hN, ca.SX.zeros(nhN)))
-            ncpN = muN - ca.fmax(0, muN + hN - ubN) - ca.fmin(0, muN + hN - lbN)
-            term_d = ca.Function(
-                "ric_terminal",
-                [xN, lam, muN, lbN, ubN, xr],
-                [
-                    ca.densify(HN),
-                    ca.densify(gLN),
-                    ca.densify(pad(JhN, nq)),
-                    ca.densify(pad(actN, nq)),
-                    ca.densify(pad(eN, nq)),
-                    ca.densify(JhN.T),
-                    ca.mmax(ca.fabs(statN)),
-                    ca.mmax(ca.fabs(ncpN)) if nhN else ca.SX(0),
-                    LN,
-                ],
-                _SX_OPTS,
-            )
-
-            term_r = ca.Function(
-                "ric_terminal_res",
-                [xN, lam, muN, lbN, ubN, xr],
-                [ca.mmax(ca.fabs(statN)), ca.mmax(ca.fabs(ncpN)) if nhN else ca.SX(0), LN],
-                _SX_OPTS,
-            )
-
-            # ------------------------------------------------------------ backward Riccati
-            P = ca.SX.sym("P", 3, 3)
-            p = ca.SX.sym("p", 3)
-            A = ca.SX.sym("A", 3, 3)
-            B = ca.SX.sym("B", 3, 2)
-            Hs = ca.SX.sym("H", 5, 5)
-            g = ca.SX.sym("g", 5)
-            cs = ca.SX.sym("c", 3)
-            Jms = ca.SX.sym("Jm", nm, 5)
-            ams = ca.SX.sym("am", nm)
-            ems = ca.SX.sym("em", nm)
-            Jqs = ca.SX.sym("Jq", nq, 3)
-            aqs = ca.SX.sym("aq", nq)
-            eqs = ca.SX.sym("eq", nq)
-            AB = ca.horzcat(A, B)
-            Q = Hs + AB.T @ P @ AB
-            q = g + AB.T @ (P @ cs + p)
-            Qxx, Qux, Quu = Q[:3, :3], Q[3:, :3], Q[3:, 3:]
-            qx, qu = q[:3], q[3:]
-            # rows of the stage QP: C dx + D du = ee (masked by a)
-            C = ca.vertcat(Jms[:, :3], Jqs @ A)
-            D = ca.vertcat(Jms[:, 3:], Jqs @ B)
-            ee = ca.vertcat(ems, eqs - Jqs @ cs)
-            a = ca.vertcat(ams, aqs)
-            Da = ca.diag(a) @ D
-            M = ca.blockcat([[Quu, Da.T], [Da, ca.diag(a - 1)]])
-            R0 = ca.vertcat(-qu, a * ee)
-            R1 = ca.vertcat(-Qux, -ca.diag(a) @ C)
-            sol = ca.solve(M, ca.horzcat(R0, R1))
-            k, K = sol[:2, 0], sol[:2, 1:]
-            kmu, Kmu = sol[2:, 0], sol[2:, 1:]
-            Pn = Qxx + Qux.T @ K + K.T @ Qux + K.T @ Quu @ K
-            Pn = 0.5 * (Pn + Pn.T)
-            pn = qx + Qux.T @ k + K.T @ (Quu @ k + qu)
-            back = ca.Function(
-                "ric_back",
-                [P, p, A, B, Hs, g, cs, Jms, ams, ems, Jqs, aqs, eqs],
-                [Pn, pn, K, k, Kmu, kmu],
-                _SX_OPTS,
-            )
-            # ------------------------------------------------------------ forward sweep
-            dx = ca.SX.sym("dx", 3)
-            Ks = ca.SX.sym("K", 2, 3)
-            ks = ca.SX.sym("k", 2)
-            Kmus = ca.SX.sym("Kmu", nr, 3)
-            kmus = ca.SX.sym("kmu", nr)
-            du = Ks @ dx + ks
-            fwd = ca.Function(
-                "ric_fwd",
-                [dx, A, B, cs, Ks, ks, Kmus, kmus],
-                [A @ dx + B @ du + cs, ca.vertcat(dx, du), Kmus @ dx + kmus],
-                _SX_OPTS,
-            )
-            # ------------------------------------------------------------ multipliers of (25)
-            lnx = ca.SX.sym("lnx", 3)
-            dz = ca.SX.sym("dz", 5)
-            JxT = ca.SX.sym("JxT", 3, nh)
-            mus = ca.SX.sym("mu", nh)
-            lam_j = A.T @ lnx - (g[:3] + (Hs @ dz)[:3] + JxT @ mus)
-            lamf = ca.Function("ric_lam", [lnx, A, Hs, g, dz, JxT, mus], [lam_j], _SX_OPTS)
-
-            # ------------------------------------------------------------ one MX function
-            Zm = ca.MX.sym("Z", 5, N)
-            XNm = ca.MX.sym("XN", 3)
-            LAMm = ca.MX.sym("LAM", 3, N + 1)
-            MUm = ca.MX.sym("MU", nh, N)
-            MUNm = ca.MX.sym("MUN", nhN)
-            XI0m = ca.MX.sym("xi0", 3)
-            XRm = ca.MX.sym("xr", 3)
-            offs = prob.offsets
-            S = ca.DM(offs).T
-            LB = ca.DM(np.clip(prob.lbh, -BIG, BIG))
-            UB = ca.DM(np.clip(prob.ubh, -BIG, BIG))
-            XNXT = ca.horzcat(Zm[:3, 1:], XNm)
-            d = stage_d.map(N, "serial")(Zm, XNXT, LAMm[:, :N], LAMm[:, 1:], MUm, S, LB, UB, XRm)
-            (dA, dB, dH, dg, dc, dJm, dam, dem, dJp, dap, dep, dJxT, rstat, rgap, rncp, dL) = d
-            targs = [
-                XNm,
-                LAMm[:, N],
-                MUNm,
-                ca.DM(np.clip(prob.lbN, -BIG, BIG)),
-                ca.DM(np.clip(prob.ubN, -BIG, BIG)),
-                XRm,
-            ]
-            (tH, tg, tJq, taq, teq, tJxT, rstatN, rncpN, tL) = term_d(*targs)
-
-            def residual(rs: ca.MX, rg: ca.MX, rn: ca.MX, rsN: ca.MX, rnN: ca.MX) -> ca.MX:
-                # convergence test (as ssn): stationarity, equalities, NCP
-                return ca.vertcat(
-                    ca.fmax(ca.mmax(rs), rsN),
-                    ca.fmax(ca.mmax(rg), ca.mmax(ca.fabs(Zm[:3, 0] - XI0m))),
-                    ca.fmax(ca.mmax(rn), rnN),
-                )
-
-            dr = stage_r.map(N, "serial")(Zm, XNXT, LAMm[:, :N], LAMm[:, 1:], MUm, S, LB, UB, XRm)
-            tr = term_r(*targs)
-
-            def cols(Mx: ca.MX, w: int, j0: int, j1: int) -> ca.MX:
-                return Mx[:, j0 * w : j1 * w]
-
-            # pushed rows of stage j: pure state rows of stage j+1, terminal rows for j = N-1
-            Jq_all = ca.horzcat(cols(dJp, 3, 1, N), tJq)
-            aq_all = ca.horzcat(dap[:, 1:], taq)
-            eq_all = ca.horzcat(dep[:, 1:], teq)
-            rev = list(range(N - 1, -1, -1))
-
-            def rcols(Mx: ca.MX, w: int) -> ca.MX:
-                idx = [jj * w + i for jj in rev for i in range(w)]
-                return Mx[:, idx]
-
-            bmap = back.mapaccum("ric_back_acc", N, [0, 1], [0, 1])
-            bo = bmap(
-                tH,
-                tg,
-                rcols(dA, 3),
-                rcols(dB, 2),
-                rcols(dH, 5),
-                rcols(dg, 1),
-                rcols(dc, 1),
-                rcols(dJm, 5),
-                rcols(dam, 1),
-                rcols(dem, 1),
-                rcols(Jq_all, 3),
-                rcols(aq_all, 1),
-                rcols(eq_all, 1),
-            )
-            _, _, Kr, kr, Kmur, kmur = bo
-            fmap = fwd.mapaccum("ric_fwd_acc", N)
-            fo = fmap(
-                XI0m - Zm[:3, 0],
-                dA,
-                dB,
-                dc,
-                rcols(Kr, 3),
-                rcols(kr, 1),
-                rcols(Kmur, 3),
-                rcols(kmur, 1),
-            )
-            dXs, dZ, MUr = fo  # dXs: dx_1..dx_N; dZ: dz_0..dz_{N-1}; MUr: (nr, N)
-            dxN = dXs[:, N - 1]
-            mu_m = MUr[:nm, :]
-            mu_q = MUr[nm:, :]
-            # multipliers in the original row order: mixed rows from their own stage, pure
-            # state rows of stage j >= 1 from stage j-1's pushed rows, stage 0's are zero
-            if np_:
-                mu_p = ca.horzcat(ca.MX.zeros(np_, 1), mu_q[:np_, : N - 1])
-            rows = []
-            for i in range(nh):
-                rows.append(mu_m[im.index(i), :] if i in im else mu_p[ip.index(i), :])
-            MUn = ca.vertcat(*rows) if nh else ca.MX.zeros(0, N)
-            MUNn = mu_q[:nhN, N - 1]
-            lamN = -(tH @ dxN + tg + tJxT @ MUNn)
-            lmap = lamf.mapaccum("ric_lam_acc", N)
-            lo_ = lmap(
-                lamN,
-                rcols(dA, 3),
-                rcols(dH, 5),
-                rcols(dg, 1),
-                rcols(dZ, 1),
-                rcols(dJxT, nh),
-                rcols(MUn, 1),
-            )
-            LAMn = ca.horzcat(rcols(lo_, 1), lamN)
-            res = residual(rstat, rgap, rncp, rstatN, rncpN)
-            J = ca.sum2(dL) + tL
-            # a pure state row active at stage 0 cannot be handled here (x_0 is fixed)
-            bad0 = ca.mmax(dap[:, 0]) if np_ else ca.MX(0)
-            # one flat primal-dual vector in and out (one copy per iteration on the Python
-            # side): W = [vec Z, XN, vec LAM, vec MU, MUN], P = [xi0, xr]
-            ins = [Zm, XNm, LAMm, MUm, MUNm, XI0m, XRm]
-            blocks = ca.Function(
-                "ric_iter_blocks", ins, [Zm + dZ, XNm + dxN, LAMn, MUn, MUNn, res, J, bad0]
-            )
-            resid = ca.Function(
-                "ric_resid_blocks",
-                ins,
-                [residual(dr[0], dr[1], dr[2], tr[0], tr[1]), ca.sum2(dr[3]) + tr[2]],
-            )
-            Wm = ca.MX.sym("W", nW)
-            Pm = ca.MX.sym("P", 6)
-            parts = [
-                ca.reshape(Wm[o_[k] : o_[k + 1]], shp[0], shp[1]) for k, shp in enumerate(shapes)
-            ]
-            args_ = [*parts, Pm[:3], Pm[3:]]
-            bo_ = blocks(*args_)
-            Wn = ca.vertcat(*[ca.vec(v) for v in bo_[:5]])
-            it_fun = ca.Function("ric_iter", [Wm, Pm], [Wn, ca.vertcat(*bo_[5:])])
-            ro_ = resid(*args_)
-            res_fun = ca.Function("ric_resid", [Wm, Pm], [ca.vertcat(*ro_)])
-            return {"ric_iter": it_fun, "ric_resid": res_fun}
-
-        # the compiled functions are cached under a digest of everything they depend on (this
-        # module's source, the stage and terminal functions, sizes, bounds, objective scale):
-        # a cached copy is loaded without building the graph
-        key = "|".join(
-            [
-                hashlib.sha256(Path(__file__).read_bytes()).hexdigest(),
-                prob.stage.serialize(),
-                prob.terminal.serialize(),
-                repr((N, nh, nhN, float(sig), float(prob.delta), BIG)),
-                hashlib.sha256(
-                    b"".join(
-                        np.ascontiguousarray(a_, dtype=float).tobytes()
-                        for a_ in (prob.lbh, prob.ubh, prob.lbN, prob.ubN, prob.offsets)
-                    )
-                ).hexdigest(),
-            ]
-        )
+        self._shapes = [(5, prob.N), (3, 1), (3, prob.N + 1), (prob.nh, prob.N), (prob.nhN, 1)]
+        self._o = np.cumsum([0] + [r_ * c_ for r_, c_ in self._shapes]).tolist()
         built: dict[str, Any] = {}
 
         def get(name: str) -> Any:
             if not built:
-                built.update(build())
+                built.update(_iteration_functions(prob, rows, self._shapes, self._o))
             return built[name]
 
+        # the compiled functions are cached under a digest of everything they depend on: a
+        # cached copy is loaded without building the graph
+        key = _cache_key(prob)
         t0 = time.perf_counter()
         self._iter, how1 = cached_function("ric_iter", key, lambda: get("ric_iter"), enable=compile)
         self._resid, how2 = cached_function(
@@ -439,8 +120,11 @@ class RiccatiSolver:
         )
         self.build_time = time.perf_counter() - t0
         self.compiled = how1 if how1 == how2 else f"{how1}/{how2}"
+        self._bind_buffers(int(self._o[-1]))
 
-        self._o, self._shapes = o_, shapes
+    def _bind_buffers(self, nW: int) -> None:
+        """The flat point, its successor, the parameters and the residuals as numpy arrays
+        bound to the compiled functions' buffers (one call per evaluation, no copies)."""
         self._w = np.zeros(nW)  # current point
         self._wn = np.zeros(nW)  # after one Newton step
         self._p = np.zeros(6)  # xi0, xr
@@ -495,8 +179,6 @@ class RiccatiSolver:
         """
         t0 = time.perf_counter()
         self._load(Z, XN, LAM, MU, MUN, xi0, xr)
-        status = "max_iter"
-        converged = False
         it = 0
         r0 = None
         info = self._info
@@ -517,13 +199,9 @@ class RiccatiSolver:
                 break
             if r0 is None:
                 r0 = rmax
-            if rmax <= self.tol:
-                converged, status = True, "converged"
-                break
-            if rmax > 1e6 * max(r0, 1.0):
-                status = "diverged"
-                break
-            if it >= self.max_iter:
+            done = verdict(rmax, r0, it, self.tol, self.max_iter)
+            if done is not None:
+                status = done
                 break
             if not full:
                 full = True
@@ -539,7 +217,7 @@ class RiccatiSolver:
             full = False
         Zr, XNr, LAMr, MUr, MUNr = self._views(self._w.copy())
         return NewtonResult(
-            converged=converged,
+            converged=status == "converged",
             status=status,
             iterations=it,
             residual=(float(info[0]), float(info[1]), float(info[2])),
@@ -551,3 +229,325 @@ class RiccatiSolver:
             J=float(info[3]),
             solve_time=time.perf_counter() - t0,
         )
+
+
+# ---------------------------------------------------------------------- the CasADi functions
+@dataclass(frozen=True, slots=True)
+class _Rows:
+    """Row classes of a stage (module docstring): ``im`` mixed rows (they depend on ``u_j``,
+    e.g. (26)), ``ip`` pure state rows (e.g. (27)); ``nq`` rows written through the dynamics
+    of a stage (pure state rows of the next stage or the terminal rows (28), padded),
+    ``nr = len(im) + nq`` rows of a stage QP."""
+
+    nh: int
+    nhN: int
+    im: tuple[int, ...]
+    ip: tuple[int, ...]
+
+    @property
+    def nm(self) -> int:
+        return len(self.im)
+
+    @property
+    def np_(self) -> int:
+        return len(self.ip)
+
+    @property
+    def nq(self) -> int:
+        return max(self.np_, self.nhN)
+
+    @property
+    def nr(self) -> int:
+        return self.nm + self.nq
+
+
+def _row_classes(prob: StageProblem) -> _Rows:
+    """Split the stage rows by the sparsity of ``dh/du``."""
+    import casadi as ca
+
+    xs, us = ca.SX.sym("x", 3), ca.SX.sym("u", 2)
+    xrs, ss = ca.SX.sym("xr", 3), ca.SX.sym("s")
+    _, _, hs = prob.stage(xs, us, xrs, ss)
+    rows_u = set(ca.jacobian(hs, us).sparsity().row())
+    im = tuple(i for i in range(prob.nh) if i in rows_u)
+    ip = tuple(i for i in range(prob.nh) if i not in rows_u)
+    return _Rows(prob.nh, prob.nhN, im, ip)
+
+
+def _cache_key(prob: StageProblem) -> str:
+    """Digest of what the compiled functions depend on: the source of this module and of
+    :mod:`drmpc_verify.mpc.kkt`, the stage and terminal functions, sizes, bounds, objective
+    scale."""
+    src = b"".join(Path(m).read_bytes() for m in (__file__, kkt.__file__))
+    bounds = (prob.lbh, prob.ubh, prob.lbN, prob.ubN, prob.offsets)
+    return "|".join(
+        [
+            hashlib.sha256(src).hexdigest(),
+            prob.stage.serialize(),
+            prob.terminal.serialize(),
+            repr((prob.N, prob.nh, prob.nhN, float(prob.sigma), float(prob.delta), BIG)),
+            hashlib.sha256(
+                b"".join(np.ascontiguousarray(a_, dtype=float).tobytes() for a_ in bounds)
+            ).hexdigest(),
+        ]
+    )
+
+
+def _pad(m: Any, rows: int) -> Any:
+    """``m`` with zero rows below it up to ``rows`` rows."""
+    import casadi as ca
+
+    return ca.vertcat(m, ca.SX.zeros(rows - m.shape[0], m.shape[1])) if rows else m
+
+
+def _stage_functions(prob: StageProblem, R: _Rows) -> tuple[Any, Any]:
+    """``ric_stage``: at stage ``j``, the linearised dynamics ``A_j, B_j`` and gap ``c_j`` of
+    (25), the Hessian and gradient of the stage Lagrangian, the mixed rows (26) with their
+    activity and ``bound - h``, the pure state rows (27) (padded to ``nq``), ``J_x'`` of every
+    row and the residuals of the convergence test; ``ric_stage_res``: the residuals and
+    the cost alone."""
+    import casadi as ca
+
+    nh, im, ip, nq = R.nh, list(R.im), list(R.ip), R.nq
+    z = ca.SX.sym("z", 5)
+    xn = ca.SX.sym("xn", 3)  # x_{j+1}
+    lam, lamn = ca.SX.sym("lam", 3), ca.SX.sym("lamn", 3)
+    mu, s = ca.SX.sym("mu", nh), ca.SX.sym("s")
+    lb, ub = ca.SX.sym("lb", nh), ca.SX.sym("ub", nh)
+    xr = ca.SX.sym("xr", 3)
+    k = stage_kkt(prob, z, lam, lamn, mu, s, lb, ub, xr)
+    act, e = k.rows.act, k.rows.bnd
+    c = k.F - xn
+    residuals = [
+        ca.fmax(ca.mmax(ca.fabs(k.stat)), 0),
+        ca.fmax(ca.mmax(ca.fabs(c)), 0),
+        ca.fmax(ca.mmax(ca.fabs(k.rows.ncp)), 0) if nh else ca.SX(0),
+        k.L,
+    ]
+    blocks = [
+        k.JF[:, :3],
+        k.JF[:, 3:],
+        k.H,
+        k.gL,
+        c,
+        k.Jh[im, :] if R.nm else ca.SX.zeros(0, 5),
+        act[im] if R.nm else ca.SX.zeros(0),
+        e[im] if R.nm else ca.SX.zeros(0),
+        _pad(k.Jh[ip, :3], nq) if R.np_ else ca.SX.zeros(nq, 3),
+        _pad(act[ip], nq) if R.np_ else ca.SX.zeros(nq),
+        _pad(e[ip], nq) if R.np_ else ca.SX.zeros(nq),
+        k.Jh[:, :3].T,  # Jx' of every row (multipliers of the dynamics)
+    ]
+    ins = [z, xn, lam, lamn, mu, s, lb, ub, xr]
+    stage_d = ca.Function("ric_stage", ins, [*map(ca.densify, blocks), *residuals], _SX_OPTS)
+    return stage_d, ca.Function("ric_stage_res", ins, residuals, _SX_OPTS)
+
+
+def _terminal_functions(prob: StageProblem, R: _Rows) -> tuple[Any, Any]:
+    """``ric_terminal``: Hessian and gradient at ``x_N``, the terminal rows (28) (padded to
+    ``nq``) with activity and ``bound - h``, ``J_x'`` and the residuals; ``ric_terminal_res``:
+    the residuals and the cost alone."""
+    import casadi as ca
+
+    nhN, nq = R.nhN, R.nq
+    xN, lam = ca.SX.sym("xN", 3), ca.SX.sym("lam", 3)
+    muN = ca.SX.sym("muN", nhN)
+    lbN, ubN = ca.SX.sym("lbN", nhN), ca.SX.sym("ubN", nhN)
+    xr = ca.SX.sym("xr", 3)
+    k = terminal_kkt(prob, xN, lam, muN, lbN, ubN, xr)
+    residuals = [
+        ca.mmax(ca.fabs(k.stat)),
+        ca.mmax(ca.fabs(k.rows.ncp)) if nhN else ca.SX(0),
+        k.L,
+    ]
+    blocks = [k.H, k.gL, _pad(k.Jh, nq), _pad(k.rows.act, nq), _pad(k.rows.bnd, nq), k.Jh.T]
+    ins = [xN, lam, muN, lbN, ubN, xr]
+    term_d = ca.Function("ric_terminal", ins, [*map(ca.densify, blocks), *residuals], _SX_OPTS)
+    return term_d, ca.Function("ric_terminal_res", ins, residuals, _SX_OPTS)
+
+
+def _riccati_step(R: _Rows) -> Any:
+    """``ric_back``: one step of the backward Riccati recursion, from the cost-to-go
+    ``(P, p)`` of ``x_{j+1}`` to that of ``x_j``, through the stage QP in ``du_j`` with its
+    active rows ``C dx + D du = ee`` (mixed rows, and the rows ``J_q`` of the next stage
+    written through the dynamics); also the feedback ``du = K dx + k`` and the rows'
+    multipliers ``Kmu dx + kmu``."""
+    import casadi as ca
+
+    nm, nq = R.nm, R.nq
+    P, p = ca.SX.sym("P", 3, 3), ca.SX.sym("p", 3)
+    A, B = ca.SX.sym("A", 3, 3), ca.SX.sym("B", 3, 2)
+    Hs, g, cs = ca.SX.sym("H", 5, 5), ca.SX.sym("g", 5), ca.SX.sym("c", 3)
+    Jms, ams, ems = ca.SX.sym("Jm", nm, 5), ca.SX.sym("am", nm), ca.SX.sym("em", nm)
+    Jqs, aqs, eqs = ca.SX.sym("Jq", nq, 3), ca.SX.sym("aq", nq), ca.SX.sym("eq", nq)
+    AB = ca.horzcat(A, B)
+    Q = Hs + AB.T @ P @ AB
+    q = g + AB.T @ (P @ cs + p)
+    Qxx, Qux, Quu = Q[:3, :3], Q[3:, :3], Q[3:, 3:]
+    qx, qu = q[:3], q[3:]
+    C = ca.vertcat(Jms[:, :3], Jqs @ A)
+    D = ca.vertcat(Jms[:, 3:], Jqs @ B)
+    ee = ca.vertcat(ems, eqs - Jqs @ cs)
+    a = ca.vertcat(ams, aqs)
+    Da = ca.diag(a) @ D
+    M = ca.blockcat([[Quu, Da.T], [Da, ca.diag(a - 1)]])
+    R0 = ca.vertcat(-qu, a * ee)
+    R1 = ca.vertcat(-Qux, -ca.diag(a) @ C)
+    sol = ca.solve(M, ca.horzcat(R0, R1))
+    k, K = sol[:2, 0], sol[:2, 1:]
+    kmu, Kmu = sol[2:, 0], sol[2:, 1:]
+    Pn = Qxx + Qux.T @ K + K.T @ Qux + K.T @ Quu @ K
+    Pn = 0.5 * (Pn + Pn.T)
+    pn = qx + Qux.T @ k + K.T @ (Quu @ k + qu)
+    return ca.Function(
+        "ric_back",
+        [P, p, A, B, Hs, g, cs, Jms, ams, ems, Jqs, aqs, eqs],
+        [Pn, pn, K, k, Kmu, kmu],
+        _SX_OPTS,
+    )
+
+
+def _forward_step(R: _Rows) -> Any:
+    """``ric_fwd``: one step of the forward sweep, ``dx_{j+1} = A dx_j + B du_j + c_j`` with
+    the feedback of :func:`_riccati_step`; also ``dz_j`` and the rows' multipliers."""
+    import casadi as ca
+
+    dx, A, B = ca.SX.sym("dx", 3), ca.SX.sym("A", 3, 3), ca.SX.sym("B", 3, 2)
+    cs = ca.SX.sym("c", 3)
+    Ks, ks = ca.SX.sym("K", 2, 3), ca.SX.sym("k", 2)
+    Kmus, kmus = ca.SX.sym("Kmu", R.nr, 3), ca.SX.sym("kmu", R.nr)
+    du = Ks @ dx + ks
+    return ca.Function(
+        "ric_fwd",
+        [dx, A, B, cs, Ks, ks, Kmus, kmus],
+        [A @ dx + B @ du + cs, ca.vertcat(dx, du), Kmus @ dx + kmus],
+        _SX_OPTS,
+    )
+
+
+def _dynamics_multipliers(R: _Rows) -> Any:
+    """``ric_lam``: the multiplier of (25) into stage ``j`` from the stationarity in ``x_j``,
+    ``lam_j = A_j' lam_{j+1} - (g_x + (H dz)_x + J_x' mu_j)`` (backward sweep)."""
+    import casadi as ca
+
+    lnx, A = ca.SX.sym("lnx", 3), ca.SX.sym("A", 3, 3)
+    Hs, g, dz = ca.SX.sym("H", 5, 5), ca.SX.sym("g", 5), ca.SX.sym("dz", 5)
+    JxT, mus = ca.SX.sym("JxT", 3, R.nh), ca.SX.sym("mu", R.nh)
+    lam_j = A.T @ lnx - (g[:3] + (Hs @ dz)[:3] + JxT @ mus)
+    return ca.Function("ric_lam", [lnx, A, Hs, g, dz, JxT, mus], [lam_j], _SX_OPTS)
+
+
+def _rcols(Mx: Any, w: int, N: int) -> Any:
+    """The ``N`` column blocks of width ``w`` of ``Mx`` in reverse order (backward sweeps)."""
+    idx = [jj * w + i for jj in range(N - 1, -1, -1) for i in range(w)]
+    return Mx[:, idx]
+
+
+def _sweeps(R: _Rows, N: int, Zm: Any, XI0m: Any, d: Any, t: Any) -> tuple[Any, ...]:
+    """The Newton step from the stage outputs ``d`` and the terminal outputs ``t``: backward
+    Riccati recursion, forward sweep, the rows' multipliers in their original order and the
+    backward sweep for the multipliers of (25).  Returns ``(dZ, dx_N, LAM, MU, MU_N)``."""
+    import casadi as ca
+
+    back, fwd, lamf = _riccati_step(R), _forward_step(R), _dynamics_multipliers(R)
+    (dA, dB, dH, dg, dc, dJm, dam, dem, dJp, dap, dep, dJxT) = d[:12]
+    (tH, tg, tJq, taq, teq, tJxT) = t[:6]
+    # pushed rows of stage j: pure state rows of stage j+1, terminal rows for j = N-1
+    Jq_all = ca.horzcat(dJp[:, 3 : N * 3], tJq)
+    aq_all = ca.horzcat(dap[:, 1:], taq)
+    eq_all = ca.horzcat(dep[:, 1:], teq)
+    stage_args = [(dA, 3), (dB, 2), (dH, 5), (dg, 1), (dc, 1), (dJm, 5), (dam, 1), (dem, 1)]
+    pushed = [(Jq_all, 3), (aq_all, 1), (eq_all, 1)]
+    bo = back.mapaccum("ric_back_acc", N, [0, 1], [0, 1])(
+        tH, tg, *[_rcols(m, w, N) for m, w in stage_args + pushed]
+    )
+    _, _, Kr, kr, Kmur, kmur = bo
+    fo = fwd.mapaccum("ric_fwd_acc", N)(
+        XI0m - Zm[:3, 0],
+        dA,
+        dB,
+        dc,
+        *[_rcols(m, w, N) for m, w in ((Kr, 3), (kr, 1), (Kmur, 3), (kmur, 1))],
+    )
+    dXs, dZ, MUr = fo  # dXs: dx_1..dx_N; dZ: dz_0..dz_{N-1}; MUr: (nr, N)
+    dxN = dXs[:, N - 1]
+    MUn, MUNn = _row_multipliers(R, N, MUr)
+    lamN = -(tH @ dxN + tg + tJxT @ MUNn)
+    lo_ = lamf.mapaccum("ric_lam_acc", N)(
+        lamN,
+        *[_rcols(m, w, N) for m, w in ((dA, 3), (dH, 5), (dg, 1), (dZ, 1), (dJxT, R.nh))],
+        _rcols(MUn, 1, N),
+    )
+    LAMn = ca.horzcat(_rcols(lo_, 1, N), lamN)
+    return dZ, dxN, LAMn, MUn, MUNn
+
+
+def _row_multipliers(R: _Rows, N: int, MUr: Any) -> tuple[Any, Any]:
+    """The multipliers of the stage rows in their original order (mixed rows from their own
+    stage, pure state rows of stage ``j >= 1`` from stage ``j-1``'s pushed rows, stage 0's
+    zero) and of the terminal rows (stage ``N-1``'s pushed rows)."""
+    import casadi as ca
+
+    mu_m = MUr[: R.nm, :]
+    mu_q = MUr[R.nm :, :]
+    if R.np_:
+        mu_p = ca.horzcat(ca.MX.zeros(R.np_, 1), mu_q[: R.np_, : N - 1])
+    rows = [mu_m[R.im.index(i), :] if i in R.im else mu_p[R.ip.index(i), :] for i in range(R.nh)]
+    MUn = ca.vertcat(*rows) if R.nh else ca.MX.zeros(0, N)
+    return MUn, mu_q[: R.nhN, N - 1]
+
+
+def _iteration_functions(
+    prob: StageProblem, R: _Rows, shapes: list[tuple[int, int]], o_: list[int]
+) -> dict[str, Any]:
+    """``ric_iter`` (``W, P -> W after one Newton step, [residual (3), J, bad0]`` at ``W``)
+    and ``ric_resid`` (``W, P -> [residual (3), J]``), ``W`` the flat primal-dual vector
+    ``[vec Z, XN, vec LAM, vec MU, MUN]`` and ``P = [xi0, xr]``."""
+    import casadi as ca
+
+    N = prob.N
+    stage_d, stage_r = _stage_functions(prob, R)
+    term_d, term_r = _terminal_functions(prob, R)
+    ins = mx_point(prob)
+    Zm, XNm, LAMm, MUm, MUNm, XI0m, XRm = ins
+    XNXT = ca.horzcat(Zm[:3, 1:], XNm)
+    S, LB, UB = ca.DM(prob.offsets).T, clipped(prob.lbh), clipped(prob.ubh)
+    sargs = [Zm, XNXT, LAMm[:, :N], LAMm[:, 1:], MUm, S, LB, UB, XRm]
+    targs = [XNm, LAMm[:, N], MUNm, clipped(prob.lbN), clipped(prob.ubN), XRm]
+    d = stage_d.map(N, "serial")(*sargs)
+    t = term_d(*targs)
+
+    def residual(rs: Any, rg: Any, rn: Any, rsN: Any, rnN: Any) -> Any:
+        # convergence test (as ssn): stationarity, equalities, NCP
+        return ca.vertcat(
+            ca.fmax(ca.mmax(rs), rsN),
+            ca.fmax(ca.mmax(rg), ca.mmax(ca.fabs(Zm[:3, 0] - XI0m))),
+            ca.fmax(ca.mmax(rn), rnN),
+        )
+
+    dZ, dxN, LAMn, MUn, MUNn = _sweeps(R, N, Zm, XI0m, d, t)
+    # a pure state row active at stage 0 cannot be handled here (x_0 is fixed)
+    bad0 = ca.mmax(d[9][:, 0]) if R.np_ else ca.MX(0)
+    res = residual(d[12], d[13], d[14], t[6], t[7])
+    blocks = ca.Function(
+        "ric_iter_blocks",
+        ins,
+        [Zm + dZ, XNm + dxN, LAMn, MUn, MUNn, res, ca.sum2(d[15]) + t[8], bad0],
+    )
+    dr = stage_r.map(N, "serial")(*sargs)
+    tr = term_r(*targs)
+    resid = ca.Function(
+        "ric_resid_blocks",
+        ins,
+        [residual(dr[0], dr[1], dr[2], tr[0], tr[1]), ca.sum2(dr[3]) + tr[2]],
+    )
+    # one flat primal-dual vector in and out (one copy per iteration on the Python side)
+    Wm = ca.MX.sym("W", int(o_[-1]))
+    Pm = ca.MX.sym("P", 6)
+    parts = [ca.reshape(Wm[o_[k] : o_[k + 1]], shp[0], shp[1]) for k, shp in enumerate(shapes)]
+    args_ = [*parts, Pm[:3], Pm[3:]]
+    bo_ = blocks(*args_)
+    Wn = ca.vertcat(*[ca.vec(v) for v in bo_[:5]])
+    it_fun = ca.Function("ric_iter", [Wm, Pm], [Wn, ca.vertcat(*bo_[5:])])
+    res_fun = ca.Function("ric_resid", [Wm, Pm], [ca.vertcat(*resid(*args_))])
+    return {"ric_iter": it_fun, "ric_resid": res_fun}

@@ -37,31 +37,22 @@ non-finite residual, a singular KKT matrix, growth of the residual by more than
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from drmpc_verify.mpc.compile import compile_function
-from drmpc_verify.mpc.problem import BIG, StageProblem
+from drmpc_verify.mpc.kkt import (
+    NewtonResult,
+    clipped,
+    mx_point,
+    stage_kkt,
+    terminal_kkt,
+    verdict,
+)
+from drmpc_verify.mpc.problem import StageProblem
 
 __all__ = ["NewtonResult", "NewtonSolver"]
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class NewtonResult:
-    """Outcome of :meth:`NewtonSolver.solve`; arrays follow the solver's layout."""
-
-    converged: bool
-    status: str
-    iterations: int
-    residual: tuple[float, float, float]
-    Z: np.ndarray  # (5, N): columns (x_j, u_j)
-    XN: np.ndarray  # (3,)
-    LAM: np.ndarray  # (3, N+1): multipliers of x_0 = xi0 and of the gaps
-    MU: np.ndarray  # (nh, N)
-    MUN: np.ndarray  # (nhN,)
-    J: float  # unscaled cost at the returned point
-    solve_time: float
 
 
 class NewtonSolver:
@@ -88,232 +79,26 @@ class NewtonSolver:
         tol: float = 1e-10,
         max_iter: int = 10,
     ) -> None:
-        import casadi as ca
-
         self.prob = prob
         self.tol = float(tol)
         self.max_iter = int(max_iter)
-        N, nh, nhN = prob.N, prob.nh, prob.nhN
-        self.N, self.nh, self.nhN = N, nh, nhN
-        sig = prob.sigma
-        nyj = 8 + nh
-        self.nyj = nyj
-
-        # ---------------------------------------------------------------- stage block
-        zp = ca.SX.sym("zp", 5)
-        z = ca.SX.sym("z", 5)
-        lam = ca.SX.sym("lam", 3)
-        lamn = ca.SX.sym("lamn", 3)
-        mu = ca.SX.sym("mu", nh)
-        sp = ca.SX.sym("sp")
-        s = ca.SX.sym("s")
-        lb = ca.SX.sym("lb", nh)
-        ub = ca.SX.sym("ub", nh)
-        first = ca.SX.sym("first")
-        xi0 = ca.SX.sym("xi0", 3)
-        xr = ca.SX.sym("xr", 3)
-        Fp, _, _ = prob.stage(zp[:3], zp[3:], xr, sp)
-        JFp = ca.jacobian(Fp, zp)
-        x = z[:3]
-        crow = first * (x - xi0) + (1 - first) * (x - Fp)
-        F, L, h = prob.stage(z[:3], z[3:], xr, s)
-        JF = ca.jacobian(F, z)
-        Jh = ca.jacobian(h, z)
-        gL = sig * ca.gradient(L, z)
-        H = ca.hessian(sig * L - ca.dot(lamn, F) + ca.dot(mu, h), z)[0]
-        E = ca.vertcat(ca.SX.eye(3), ca.SX.zeros(2, 3))
-        stat = gL + E @ lam - JF.T @ lamn + Jh.T @ mu
-        up = mu + (h - ub) > 0
-        lo = mu + (h - lb) < 0
-        act = ca.fmax(up, lo)
-        bnd_minus_h = ca.if_else(up, ub - h, ca.if_else(lo, lb - h, ca.SX.zeros(nh)))
-        ncp = mu - ca.fmax(0, mu + h - ub) - ca.fmin(0, mu + h - lb)
-        A_muz = ca.repmat(act, 1, 5) * Jh
-        rhs = ca.vertcat(-crow, -gL, act * bnd_minus_h)
-        blk = ca.Function(
-            "drmpc_kkt_stage",
-            [zp, z, lam, lamn, mu, sp, s, lb, ub, first, xi0, xr],
-            [
-                ca.densify(-(1 - first) * JFp),
-                ca.densify(ca.SX.eye(3)),
-                ca.densify(E),
-                ca.densify(H),
-                ca.densify(-JF.T),
-                ca.densify(Jh.T),
-                ca.densify(A_muz),
-                act - 1,
-                rhs,
-                stat,
-                crow,
-                ncp,
-                L,
-                h,
-            ],
-        )
-        # ------------------------------------------------------------- terminal block
-        xN = ca.SX.sym("xN", 3)
-        muN = ca.SX.sym("muN", nhN)
-        lbN = ca.SX.sym("lbN", nhN)
-        ubN = ca.SX.sym("ubN", nhN)
-        crowN = xN - Fp
-        LN, hN = prob.terminal(xN, xr)
-        JhN = ca.jacobian(hN, xN)
-        gLN = sig * ca.gradient(LN, xN)
-        HN = ca.hessian(sig * LN + ca.dot(muN, hN), xN)[0]
-        statN = gLN + lam + JhN.T @ muN
-        upN = muN + (hN - ubN) > 0
-        loN = muN + (hN - lbN) < 0
-        actN = ca.fmax(upN, loN)
-        bmhN = ca.if_else(upN, ubN - hN, ca.if_else(loN, lbN - hN, ca.SX.zeros(nhN)))
-        ncpN = muN - ca.fmax(0, muN + hN - ubN) - ca.fmin(0, muN + hN - lbN)
-        rhsN = ca.vertcat(-crowN, -gLN, actN * bmhN)
-        tblk = ca.Function(
-            "drmpc_kkt_terminal",
-            [zp, xN, lam, muN, sp, lbN, ubN, xr],
-            [
-                ca.densify(-JFp),
-                ca.densify(ca.SX.eye(3)),
-                ca.densify(ca.SX.eye(3)),
-                ca.densify(HN),
-                ca.densify(JhN.T),
-                ca.densify(ca.repmat(actN, 1, 3) * JhN),
-                actN - 1,
-                rhsN,
-                statN,
-                crowN,
-                ncpN,
-                LN,
-                hN,
-            ],
-        )
+        self.N, self.nh, self.nhN = prob.N, prob.nh, prob.nhN
+        self.nyj = 8 + prob.nh
         t0 = time.perf_counter()
-        blk_c, how1 = compile_function(blk, enable=compile)
-        tblk_c, how2 = compile_function(tblk, enable=compile)
+        blk_c, how1 = compile_function(_stage_block(prob), enable=compile)
+        tblk_c, how2 = compile_function(_terminal_block(prob), enable=compile)
         self.compile_time = time.perf_counter() - t0
         self.compiled = how1 if how1 == how2 else f"{how1}/{how2}"
-
-        # ---------------------------------------------------------------- COO layout
-        def off(j: int) -> int:
-            return j * nyj
-
-        shapes = [(3, 5), (3, 3), (5, 3), (5, 5), (5, 3), (5, nh), (nh, 5), (nh, 1)]
-        rows_l, cols_l, vidx_l = [], [], []
-        base = 0
-        for kind, (r_, c_) in enumerate(shapes):
-            for j in range(N):
-                o = off(j)
-                for bcol in range(c_):
-                    for arow in range(r_):
-                        vi = base + (j * c_ + bcol) * r_ + arow
-                        if kind == 0:
-                            if j == 0:
-                                continue
-                            R, C = o + arow, off(j - 1) + 3 + bcol
-                        elif kind == 1:
-                            R, C = o + arow, o + 3 + bcol
-                        elif kind == 2:
-                            R, C = o + 3 + arow, o + bcol
-                        elif kind == 3:
-                            R, C = o + 3 + arow, o + 3 + bcol
-                        elif kind == 4:
-                            R, C = o + 3 + arow, off(j + 1) + bcol
-                        elif kind == 5:
-                            R, C = o + 3 + arow, o + 8 + bcol
-                        elif kind == 6:
-                            R, C = o + 8 + arow, o + 3 + bcol
-                        else:
-                            R, C = o + 8 + arow, o + 8 + arow
-                        rows_l.append(R)
-                        cols_l.append(C)
-                        vidx_l.append(vi)
-            base += r_ * c_ * N
-        oN = off(N)
-        tshapes = [(3, 5), (3, 3), (3, 3), (3, 3), (3, nhN), (nhN, 3), (nhN, 1)]
-        for kind, (r_, c_) in enumerate(tshapes):
-            for bcol in range(c_):
-                for arow in range(r_):
-                    vi = base + bcol * r_ + arow
-                    if kind == 0:
-                        R, C = oN + arow, off(N - 1) + 3 + bcol
-                    elif kind == 1:
-                        R, C = oN + arow, oN + 3 + bcol
-                    elif kind == 2:
-                        R, C = oN + 3 + arow, oN + bcol
-                    elif kind == 3:
-                        R, C = oN + 3 + arow, oN + 3 + bcol
-                    elif kind == 4:
-                        R, C = oN + 3 + arow, oN + 6 + bcol
-                    elif kind == 5:
-                        R, C = oN + 6 + arow, oN + 3 + bcol
-                    else:
-                        R, C = oN + 6 + arow, oN + 6 + arow
-                    rows_l.append(R)
-                    cols_l.append(C)
-                    vidx_l.append(vi)
-            base += r_ * c_
-        n = oN + 6 + nhN
-        rows_a, cols_a, vidx = np.array(rows_l), np.array(cols_l), np.array(vidx_l)
-        order = np.lexsort((rows_a, cols_a))
-        rows_a, cols_a, vidx = rows_a[order], cols_a[order], vidx[order]
-        key = cols_a.astype(np.int64) * n + rows_a
-        if np.any(np.diff(key) == 0):
-            raise AssertionError("duplicate KKT entries (layout bug)")
-        colind = np.zeros(n + 1, dtype=np.int64)
-        np.add.at(colind, cols_a + 1, 1)
-        colind = np.cumsum(colind)
-        sp_K = ca.Sparsity(n, n, [int(c) for c in colind], [int(r) for r in rows_a])
-        self.n_kkt = n
+        sp_K, vidx = _kkt_sparsity(prob.N, prob.nh, prob.nhN)
+        self.n_kkt = int(sp_K.size1())
         self.nnz_kkt = int(len(vidx))
+        self._step, self._resid = _step_functions(prob, blk_c, tblk_c, sp_K, vidx)
+        self._bind_buffers()
 
-        # ---------------------------------------------------------------- MX functions
-        Zm = ca.MX.sym("Z", 5, N)
-        XNm = ca.MX.sym("XN", 3)
-        LAMm = ca.MX.sym("LAM", 3, N + 1)
-        MUm = ca.MX.sym("MU", nh, N)
-        MUNm = ca.MX.sym("MUN", nhN)
-        XI0m = ca.MX.sym("xi0", 3)
-        XRm = ca.MX.sym("xr", 3)
-        offs = prob.offsets
-        S = ca.DM(offs).T
-        SP = ca.DM(np.r_[0.0, offs[:-1]]).T
-        LB = ca.DM(np.clip(prob.lbh, -BIG, BIG))
-        UB = ca.DM(np.clip(prob.ubh, -BIG, BIG))
-        FIRST = ca.DM(np.r_[1.0, np.zeros(N - 1)]).T
-        ZP = ca.horzcat(ca.MX.zeros(5, 1), Zm[:, :-1])
-        mapped = blk_c.map(N, "serial")
-        outs = mapped(ZP, Zm, LAMm[:, :N], LAMm[:, 1:], MUm, SP, S, LB, UB, FIRST, XI0m, XRm)
-        touts = tblk_c(
-            Zm[:, -1],
-            XNm,
-            LAMm[:, N],
-            MUNm,
-            float(offs[-1]),
-            ca.DM(np.clip(prob.lbN, -BIG, BIG)),
-            ca.DM(np.clip(prob.ubN, -BIG, BIG)),
-            XRm,
-        )
-        V = ca.vertcat(*[ca.vec(o) for o in outs[:8]], *[ca.vec(o) for o in touts[:7]])
-        K = ca.MX(sp_K, V[[int(i) for i in vidx]])
-        rhs = ca.vertcat(ca.vec(outs[8]), touts[7])
-        y = ca.solve(K, rhs, "qr")
-        Y = ca.reshape(y[: N * nyj], nyj, N)
-        yN = y[N * nyj :]
-        ins = [Zm, XNm, LAMm, MUm, MUNm, XI0m, XRm]
-        self._step = ca.Function(
-            "ssn_step",
-            ins,
-            [Zm + Y[3:8, :], XNm + yN[3:6], ca.horzcat(Y[0:3, :], yN[0:3]), Y[8:, :], yN[6:]],
-        )
-        res = ca.vertcat(
-            ca.fmax(ca.mmax(ca.fabs(outs[9])), ca.mmax(ca.fabs(touts[8]))),
-            ca.fmax(ca.mmax(ca.fabs(outs[10])), ca.mmax(ca.fabs(touts[9]))),
-            ca.fmax(ca.mmax(ca.fabs(outs[11])), ca.mmax(ca.fabs(touts[10]))),
-        )
-        J = ca.sum2(outs[12]) + touts[11]
-        self._resid = ca.Function("ssn_resid", ins, [res, J])
-
-        # Low-overhead calls through CasADi's buffer interface: numpy arrays whose C
-        # layout is the column-major layout of the CasADi matrices (hence transposed).
+    def _bind_buffers(self) -> None:
+        """Low-overhead calls through CasADi's buffer interface: numpy arrays whose C layout
+        is the column-major layout of the CasADi matrices (hence transposed)."""
+        N, nh, nhN = self.N, self.nh, self.nhN
         self._cur = [
             np.zeros((N, 5)),
             np.zeros(3),
@@ -359,8 +144,6 @@ class NewtonSolver:
         cur[4][:] = np.ravel(MUN)
         self._par[0][:] = np.ravel(xi0)
         self._par[1][:] = np.ravel(xr)
-        status = "max_iter"
-        converged = False
         it = 0
         r0 = None
         res = self._res
@@ -372,13 +155,9 @@ class NewtonSolver:
             rmax = float(res.max())
             if r0 is None:
                 r0 = rmax
-            if rmax <= self.tol:
-                converged, status = True, "converged"
-                break
-            if rmax > 1e6 * max(r0, 1.0):
-                status = "diverged"
-                break
-            if it >= self.max_iter:
+            done = verdict(rmax, r0, it, self.tol, self.max_iter)
+            if done is not None:
+                status = done
                 break
             self._seval()
             if self._sbuf.ret() != 0:
@@ -388,7 +167,7 @@ class NewtonSolver:
                 c[:] = n_
             it += 1
         return NewtonResult(
-            converged=converged,
+            converged=status == "converged",
             status=status,
             iterations=it,
             residual=(float(res[0]), float(res[1]), float(res[2])),
@@ -400,3 +179,188 @@ class NewtonSolver:
             J=float(self._J[0]),
             solve_time=time.perf_counter() - t0,
         )
+
+
+# ---------------------------------------------------------------------- the CasADi functions
+def _symbols(nh: int) -> dict[str, Any]:
+    """SX symbols of one stage's part of the primal-dual point (``zp``: ``z_{j-1}``)."""
+    import casadi as ca
+
+    return {
+        "zp": ca.SX.sym("zp", 5),
+        "z": ca.SX.sym("z", 5),
+        "lam": ca.SX.sym("lam", 3),
+        "lamn": ca.SX.sym("lamn", 3),
+        "mu": ca.SX.sym("mu", nh),
+        "sp": ca.SX.sym("sp"),
+        "s": ca.SX.sym("s"),
+        "lb": ca.SX.sym("lb", nh),
+        "ub": ca.SX.sym("ub", nh),
+        "xr": ca.SX.sym("xr", 3),
+    }
+
+
+def _stage_block(prob: StageProblem) -> Any:
+    """``drmpc_kkt_stage``: the KKT blocks of stage ``j`` (rows: the gap (25) or (24) at
+    ``j = 0``, stationarity in ``z_j``, the active rows of (26)-(27)), their right-hand side
+    and the residuals of the convergence test."""
+    import casadi as ca
+
+    v = _symbols(prob.nh)
+    zp, z, xr = v["zp"], v["z"], v["xr"]
+    first = ca.SX.sym("first")
+    xi0 = ca.SX.sym("xi0", 3)
+    Fp, _, _ = prob.stage(zp[:3], zp[3:], xr, v["sp"])
+    JFp = ca.jacobian(Fp, zp)
+    x = z[:3]
+    crow = first * (x - xi0) + (1 - first) * (x - Fp)
+    k = stage_kkt(prob, z, v["lam"], v["lamn"], v["mu"], v["s"], v["lb"], v["ub"], xr)
+    act = k.rows.act
+    A_muz = ca.repmat(act, 1, 5) * k.Jh
+    rhs = ca.vertcat(-crow, -k.gL, act * k.rows.bnd)
+    ins = [zp, z, v["lam"], v["lamn"], v["mu"], v["sp"], v["s"], v["lb"], v["ub"], first, xi0, xr]
+    blocks = [-(1 - first) * JFp, ca.SX.eye(3), k.E, k.H, -k.JF.T, k.Jh.T, A_muz]
+    return ca.Function(
+        "drmpc_kkt_stage",
+        ins,
+        [*map(ca.densify, blocks), act - 1, rhs, k.stat, crow, k.rows.ncp, k.L, k.h],
+    )
+
+
+def _terminal_block(prob: StageProblem) -> Any:
+    """``drmpc_kkt_terminal``: the same for the terminal node (gap into ``x_N``,
+    stationarity in ``x_N``, the active row (28))."""
+    import casadi as ca
+
+    nhN = prob.nhN
+    v = _symbols(prob.nh)
+    zp, sp, xr = v["zp"], v["sp"], v["xr"]
+    xN = ca.SX.sym("xN", 3)
+    muN = ca.SX.sym("muN", nhN)
+    lbN = ca.SX.sym("lbN", nhN)
+    ubN = ca.SX.sym("ubN", nhN)
+    Fp, _, _ = prob.stage(zp[:3], zp[3:], xr, sp)
+    JFp = ca.jacobian(Fp, zp)
+    crowN = xN - Fp
+    k = terminal_kkt(prob, xN, v["lam"], muN, lbN, ubN, xr)
+    actN = k.rows.act
+    rhsN = ca.vertcat(-crowN, -k.gL, actN * k.rows.bnd)
+    blocks = [-JFp, ca.SX.eye(3), ca.SX.eye(3), k.H, k.Jh.T, ca.repmat(actN, 1, 3) * k.Jh]
+    return ca.Function(
+        "drmpc_kkt_terminal",
+        [zp, xN, v["lam"], muN, sp, lbN, ubN, xr],
+        [*map(ca.densify, blocks), actN - 1, rhsN, k.stat, crowN, k.rows.ncp, k.L, k.h],
+    )
+
+
+def _stage_layout(nh: int) -> tuple[tuple[int, int, int, int, int, bool], ...]:
+    """Where the blocks of :func:`_stage_block` go in the KKT matrix, in the order of its
+    outputs: ``(rows, cols, row offset, stage of the columns relative to the rows', column
+    offset, diagonal)``; the unknowns of stage ``j`` are ``lam_j (3), z_j (5), mu_j (nh)``."""
+    return (
+        (3, 5, 0, -1, 3, False),  # -dF/dz_{j-1} (none at j = 0: x_0 = xi0)
+        (3, 3, 0, 0, 3, False),  # I on x_j
+        (5, 3, 3, 0, 0, False),  # E lam_j
+        (5, 5, 3, 0, 3, False),  # Hessian
+        (5, 3, 3, 1, 0, False),  # -JF' lam_{j+1}
+        (5, nh, 3, 0, 8, False),  # Jh' mu_j
+        (nh, 5, 8, 0, 3, False),  # active rows
+        (nh, 1, 8, 0, 8, True),  # act - 1 on mu_j
+    )
+
+
+def _terminal_layout(nhN: int) -> tuple[tuple[int, int, int, int, int, bool], ...]:
+    """The same for :func:`_terminal_block` (unknowns ``lam_N (3), x_N (3), mu_N (nhN)``)."""
+    return (
+        (3, 5, 0, -1, 3, False),  # -dF/dz_{N-1}
+        (3, 3, 0, 0, 3, False),  # I on x_N
+        (3, 3, 3, 0, 0, False),  # lam_N
+        (3, 3, 3, 0, 3, False),  # Hessian
+        (3, nhN, 3, 0, 6, False),  # JhN' mu_N
+        (nhN, 3, 6, 0, 3, False),  # active row (28)
+        (nhN, 1, 6, 0, 6, True),  # act - 1 on mu_N
+    )
+
+
+def _place(
+    layout: tuple[tuple[int, int, int, int, int, bool], ...],
+    stages: range,
+    nyj: int,
+    base: int,
+    coo: tuple[list[int], list[int], list[int]],
+) -> int:
+    """Append the COO entries ``(row, col, index into the blocks' values)`` of ``layout`` at
+    ``stages`` (values column-major, stage after stage); return the next value index."""
+    rows, cols, vidx = coo
+    for r_, c_, row0, dstage, col0, diag in layout:
+        for jl, j in enumerate(stages):
+            if j + dstage < 0:
+                continue
+            for bcol in range(c_):
+                for arow in range(r_):
+                    rows.append(j * nyj + row0 + arow)
+                    cols.append((j + dstage) * nyj + col0 + (arow if diag else bcol))
+                    vidx.append(base + (jl * c_ + bcol) * r_ + arow)
+        base += r_ * c_ * len(stages)
+    return base
+
+
+def _kkt_sparsity(N: int, nh: int, nhN: int) -> tuple[Any, np.ndarray]:
+    """The (banded, stage-wise ordered) sparsity of the KKT matrix and, per nonzero in
+    CasADi's column-major order, its index into the block functions' stacked values."""
+    import casadi as ca
+
+    nyj = 8 + nh
+    coo: tuple[list[int], list[int], list[int]] = ([], [], [])
+    base = _place(_stage_layout(nh), range(N), nyj, 0, coo)
+    _place(_terminal_layout(nhN), range(N, N + 1), nyj, base, coo)
+    n = N * nyj + 6 + nhN
+    rows_a, cols_a, vidx = (np.array(c) for c in coo)
+    order = np.lexsort((rows_a, cols_a))
+    rows_a, cols_a, vidx = rows_a[order], cols_a[order], vidx[order]
+    key = cols_a.astype(np.int64) * n + rows_a
+    if np.any(np.diff(key) == 0):
+        raise AssertionError("duplicate KKT entries (layout bug)")
+    colind = np.zeros(n + 1, dtype=np.int64)
+    np.add.at(colind, cols_a + 1, 1)
+    colind = np.cumsum(colind)
+    return ca.Sparsity(n, n, [int(c) for c in colind], [int(r) for r in rows_a]), vidx
+
+
+def _step_functions(
+    prob: StageProblem, blk: Any, tblk: Any, sp_K: Any, vidx: np.ndarray
+) -> tuple[Any, Any]:
+    """``ssn_step`` (the point after one Newton step: the KKT matrix assembled from the
+    mapped stage blocks, solved by sparse QR) and ``ssn_resid`` (the residuals of the
+    convergence test and the unscaled cost at the point)."""
+    import casadi as ca
+
+    N, nyj = prob.N, 8 + prob.nh
+    ins = mx_point(prob)
+    Zm, XNm, LAMm, MUm, MUNm, XI0m, XRm = ins
+    offs = prob.offsets
+    S = ca.DM(offs).T
+    SP = ca.DM(np.r_[0.0, offs[:-1]]).T
+    FIRST = ca.DM(np.r_[1.0, np.zeros(N - 1)]).T
+    ZP = ca.horzcat(ca.MX.zeros(5, 1), Zm[:, :-1])
+    mapped = blk.map(N, "serial")
+    LB, UB = clipped(prob.lbh), clipped(prob.ubh)
+    outs = mapped(ZP, Zm, LAMm[:, :N], LAMm[:, 1:], MUm, SP, S, LB, UB, FIRST, XI0m, XRm)
+    touts = tblk(
+        Zm[:, -1], XNm, LAMm[:, N], MUNm, float(offs[-1]), clipped(prob.lbN), clipped(prob.ubN), XRm
+    )
+    V = ca.vertcat(*[ca.vec(o) for o in outs[:8]], *[ca.vec(o) for o in touts[:7]])
+    K = ca.MX(sp_K, V[[int(i) for i in vidx]])
+    y = ca.solve(K, ca.vertcat(ca.vec(outs[8]), touts[7]), "qr")
+    Y = ca.reshape(y[: N * nyj], nyj, N)
+    yN = y[N * nyj :]
+    step = ca.Function(
+        "ssn_step",
+        ins,
+        [Zm + Y[3:8, :], XNm + yN[3:6], ca.horzcat(Y[0:3, :], yN[0:3]), Y[8:, :], yN[6:]],
+    )
+    res = ca.vertcat(
+        *[ca.fmax(ca.mmax(ca.fabs(outs[i])), ca.mmax(ca.fabs(touts[i - 1]))) for i in (9, 10, 11)]
+    )
+    J = ca.sum2(outs[12]) + touts[11]
+    return step, ca.Function("ssn_resid", ins, [res, J])
