@@ -17,6 +17,7 @@ set (:func:`row_activity`) is the primal-dual active set of both solvers.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -28,6 +29,8 @@ if TYPE_CHECKING:
     from drmpc_verify.mpc.problem import StageProblem
 
 __all__ = [
+    "POINT",
+    "StageNewton",
     "NewtonResult",
     "RowActivity",
     "StageKKT",
@@ -79,6 +82,90 @@ class NewtonResult:
     MUN: np.ndarray
     J: float
     solve_time: float
+
+
+#: Names of the blocks of a primal-dual point, as in :class:`NewtonResult`.
+POINT = ("Z", "XN", "LAM", "MU", "MUN")
+
+
+class StageNewton:
+    """What the Newton solvers share: options, sizes and the shape of a solve.
+
+    A subclass builds its CasADi functions in ``_build(compile)`` and provides ``_load``
+    (the guess into its buffers), ``_iterate`` (the Newton loop: ``(status, iterations)``),
+    ``_point`` (the blocks :data:`POINT` of the last iterate, by name) and ``_residual`` (the
+    residuals (3) and the unscaled cost there).
+
+    Parameters
+    ----------
+    prob : StageProblem
+    compile : bool or "cached-only"
+        Compile the CasADi functions to C (cached, see :mod:`drmpc_verify.mpc.compile`);
+        ``False`` evaluates them in CasADi's virtual machine (same numbers, slower).
+    tol : float
+        Tolerance of the convergence test (scaled problem).
+    max_iter : int
+        Newton steps before giving up.
+    """
+
+    def __init__(
+        self,
+        prob: StageProblem,
+        *,
+        compile: bool | str = True,
+        tol: float = 1e-10,
+        max_iter: int = 10,
+    ) -> None:
+        self.prob = prob
+        self.tol = float(tol)
+        self.max_iter = int(max_iter)
+        self.N, self.nh, self.nhN = prob.N, prob.nh, prob.nhN
+        self._build(compile)
+
+    def _build(self, compile: bool | str) -> None:
+        raise NotImplementedError
+
+    def _load(self, Z: Any, XN: Any, LAM: Any, MU: Any, MUN: Any, xi0: Any, xr: Any) -> None:
+        raise NotImplementedError
+
+    def _iterate(self) -> tuple[str, int]:
+        raise NotImplementedError
+
+    def _point(self) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def _residual(self) -> tuple[np.ndarray, float]:
+        raise NotImplementedError
+
+    def solve(
+        self,
+        Z: np.ndarray,
+        XN: np.ndarray,
+        LAM: np.ndarray,
+        MU: np.ndarray,
+        MUN: np.ndarray,
+        xi0: np.ndarray,
+        xr: np.ndarray,
+    ) -> NewtonResult:
+        """Run Newton from the given primal-dual guess; never raises on numerical failure.
+
+        Shapes: ``Z (5, N)``, ``XN (3,)``, ``LAM (3, N+1)``, ``MU (nh, N)``, ``MUN (nhN,)``;
+        ``xi0 = xi_f(t_k)`` (24), ``xr = xi_r(t_k)``.
+        """
+        t0 = time.perf_counter()
+        self._load(Z, XN, LAM, MU, MUN, xi0, xr)
+        status, it = self._iterate()
+        point = self._point()
+        res, J = self._residual()
+        return NewtonResult(
+            converged=status == "converged",
+            status=status,
+            iterations=it,
+            residual=(float(res[0]), float(res[1]), float(res[2])),
+            **point,
+            J=float(J),
+            solve_time=time.perf_counter() - t0,
+        )
 
 
 def verdict(rmax: float, r0: float, it: int, tol: float, max_iter: int) -> str | None:

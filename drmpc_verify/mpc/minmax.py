@@ -25,14 +25,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from drmpc_verify.mpc.problem import TranscriptionOptions
-from drmpc_verify.mpc.transcription import (
-    body_error,
-    nodes_flow,
-    quadrature_weights,
-    reference_offset,
-    running_cost,
-)
+from drmpc_verify.mpc.problem import TranscriptionOptions, piece_cost, terminal_function
+from drmpc_verify.mpc.transcription import nodes_flow
 
 if TYPE_CHECKING:
     from drmpc_verify.paper.terminal import Problem1Constants
@@ -75,126 +69,36 @@ def minmax_problem(
     scenarios: tuple[float, ...] | None = None,
 ) -> MinMaxProblem:
     """Build the min-max scenario program (see the module docstring)."""
-    import casadi as ca
-
     opts = opts or TranscriptionOptions()
     eta = scenario.disturbance.eta
     ds = tuple(float(d) for d in (scenarios if scenarios is not None else (-eta, 0.0, eta)))
-    a, rho, b = scenario.robot.a, scenario.robot.rho, scenario.robot.b
-    vr, wr = scenario.reference.vr, scenario.reference.wr
-    P, Q = scenario.weights.P, scenario.weights.Q
-    N, delta, T = scenario.horizon.N, scenario.horizon.delta, scenario.horizon.T
-    M = opts.substeps
-    sig = opts.objective_scale
+    hz = scenario.horizon
     eps = constants.eps
-    wts = quadrature_weights(opts.quadrature, M, delta)
-
-    from drmpc_verify.mpc.problem import _reference_symbolic
-
-    x = ca.SX.sym("x", 3)
-    u = ca.SX.sym("u", 2)
-    xr = ca.SX.sym("xr", 3)
-    d = ca.SX.sym("d")
-    sj = ca.SX.sym("s")
-    xs = nodes_flow(x, u, delta, M, rho, opts.integrator, d)
-    L = 0
-    for i in range(M + 1):
-        L += wts[i] * running_cost(
-            xs[i], u, _reference_symbolic(xr, sj + i * delta / M, vr, wr), P, Q, vr, rho
-        )
-    stage_fn = ca.Function("mm_stage", [x, u, xr, d, sj], [xs[-1], L])
-    stage_fns = [lambda xx, uu, rr, dd, j=j: stage_fn(xx, uu, rr, dd, j * delta) for j in range(N)]
-    pN, _ = body_error(x, reference_offset(xr, T, vr, wr))
-    term = ca.Function("mm_term", [x, xr], [0.5 * ca.sumsqr(pN), ca.sumsqr(pN) / eps**2])
-
-    def input_rows(uu: Any) -> Any:
-        al, be = uu[0] / a, uu[1] / b
-        return ca.vertcat(al + be, al - be)
-
-    xi0 = ca.SX.sym("xi0", 3)
-    u0 = ca.SX.sym("u0", 2)
-    gamma = ca.SX.sym("gamma")
-    w = [u0]
-    g, lbg, ubg = [input_rows(u0)], [-1.0, -1.0], [1.0, 1.0]
-    nw = 2
-    S = len(ds)
-    idx_x = np.zeros((S, N, 3), dtype=int)
-    idx_u = np.zeros((S, max(N - 1, 0), 2), dtype=int)
-    rows_in = np.zeros((S, max(N - 1, 0), 2), dtype=int)
-    rows_gap = np.zeros((S, N, 3), dtype=int)
-    rows_end = np.zeros((S, 2), dtype=int)
-    ng = 2
-    for si, dval in enumerate(ds):
-        xk = xi0
-        Js = 0
-        for j in range(N):
-            uk = u0
-            if j > 0:
-                uk = ca.SX.sym(f"u{si}_{j}", 2)
-                w.append(uk)
-                idx_u[si, j - 1] = [nw, nw + 1]
-                nw += 2
-                g.append(input_rows(uk))
-                lbg += [-1.0, -1.0]
-                ubg += [1.0, 1.0]
-                rows_in[si, j - 1] = [ng, ng + 1]
-                ng += 2
-            F, L = stage_fns[j](xk, uk, xr, dval)
-            Js += L
-            xn = ca.SX.sym(f"x{si}_{j + 1}", 3)
-            w.append(xn)
-            idx_x[si, j] = [nw, nw + 1, nw + 2]
-            nw += 3
-            g.append(xn - F)
-            lbg += [0.0] * 3
-            ubg += [0.0] * 3
-            rows_gap[si, j] = [ng, ng + 1, ng + 2]
-            ng += 3
-            xk = xn
-        LN, hN = term(xk, xr)
-        Js += LN
-        g.append(hN)
-        lbg.append(-np.inf)
-        ubg.append(1.0)
-        g.append(sig * (Js - gamma))
-        lbg.append(-np.inf)
-        ubg.append(0.0)
-        rows_end[si] = [ng, ng + 1]
-        ng += 2
-    w.append(gamma)
-    idx_gamma = nw
-    nw += 1
-    nlp = {"x": ca.vertcat(*w), "p": ca.vertcat(xi0, xr), "f": sig * gamma, "g": ca.vertcat(*g)}
-
-    # rollout of one input sequence under one constant disturbance
-    U = ca.SX.sym("U", 2, N)
-    X = [xi0]
-    Jr = 0
-    for j in range(N):
-        F, L = stage_fns[j](X[-1], U[:, j], xr, d)
-        Jr += L
-        X.append(F)
-    LN, hN = term(X[-1], xr)
-    rollout = ca.Function("mm_rollout", [xi0, xr, U, d], [ca.horzcat(*X), Jr + LN, hN])
+    stage_fn, term, xr = _scenario_functions(scenario, opts, eps)
+    stage_fns = [
+        lambda xx, uu, rr, dd, j=j: stage_fn(xx, uu, rr, dd, j * hz.delta) for j in range(hz.N)
+    ]
+    epi = _Epigraph(hz.N, len(ds))
+    nlp = epi.build(ds, stage_fns, term, scenario, opts.objective_scale, xr)
     return MinMaxProblem(
-        N=N,
-        delta=delta,
-        T=T,
+        N=hz.N,
+        delta=hz.delta,
+        T=hz.T,
         scenarios=ds,
         nlp=nlp,
-        lbg=np.array(lbg, float),
-        ubg=np.array(ubg, float),
-        n_w=nw,
+        lbg=np.array(epi.lbg, float),
+        ubg=np.array(epi.ubg, float),
+        n_w=epi.nw,
         idx_u0=np.array([0, 1]),
-        idx_x=idx_x,
-        idx_u=idx_u,
-        idx_gamma=idx_gamma,
+        idx_x=epi.idx_x,
+        idx_u=epi.idx_u,
+        idx_gamma=epi.nw - 1,
         rows_in0=np.array([0, 1]),
-        rows_in=rows_in,
-        rows_gap=rows_gap,
-        rows_end=rows_end,
-        rollout=rollout,
-        sigma=sig,
+        rows_in=epi.rows_in,
+        rows_gap=epi.rows_gap,
+        rows_end=epi.rows_end,
+        rollout=_rollout(hz.N, stage_fns, term),
+        sigma=opts.objective_scale,
         eps=eps,
         options=opts,
         info={
@@ -205,3 +109,129 @@ def minmax_problem(
             "common_first_input": True,
         },
     )
+
+
+def _scenario_functions(scenario: Scenario, opts: TranscriptionOptions, eps: float) -> tuple:
+    """``mm_stage (x, u, xr, d, s) -> (F, L)``: the exact flow of (3) under a constant
+    disturbance ``d`` and the cost (10) of one piece (the quadrature nodes at offsets
+    ``i delta / M``); ``mm_term``: the terminal cost and the row (28) of radius ``eps``;
+    the symbol ``xr``, which the NLP uses as its parameter (so that the scenarios share
+    the terminal reference, see :func:`~drmpc_verify.mpc.problem.terminal_function`)."""
+    import casadi as ca
+
+    delta, M = scenario.horizon.delta, opts.substeps
+    x = ca.SX.sym("x", 3)
+    u = ca.SX.sym("u", 2)
+    xr = ca.SX.sym("xr", 3)
+    d = ca.SX.sym("d")
+    sj = ca.SX.sym("s")
+    xs = nodes_flow(x, u, delta, M, scenario.robot.rho, opts.integrator, d)
+    L, _ = piece_cost(scenario, opts, xs, u, xr, sj, [i * delta / M for i in range(M + 1)])
+    stage_fn = ca.Function("mm_stage", [x, u, xr, d, sj], [xs[-1], L])
+    return stage_fn, terminal_function(scenario, eps, "mm_term", xr=xr), xr
+
+
+class _Epigraph:
+    """The variables and rows of the epigraph NLP in the order of the module docstring, with
+    the index maps of :class:`MinMaxProblem`."""
+
+    def __init__(self, N: int, S: int) -> None:
+        self.w: list[Any] = []
+        self.g: list[Any] = []
+        self.lbg: list[float] = []
+        self.ubg: list[float] = []
+        self.nw = 0
+        self.ng = 0
+        self.idx_x = np.zeros((S, N, 3), dtype=int)
+        self.idx_u = np.zeros((S, max(N - 1, 0), 2), dtype=int)
+        self.rows_in = np.zeros((S, max(N - 1, 0), 2), dtype=int)
+        self.rows_gap = np.zeros((S, N, 3), dtype=int)
+        self.rows_end = np.zeros((S, 2), dtype=int)
+
+    def var(self, v: Any) -> list[int]:
+        """Append the variable ``v``; its indices in ``w``."""
+        self.w.append(v)
+        n = int(v.shape[0])
+        self.nw += n
+        return list(range(self.nw - n, self.nw))
+
+    def rows(self, expr: Any, lb: list[float], ub: list[float]) -> list[int]:
+        """Append the rows ``lb <= expr <= ub``; their indices in ``g``."""
+        self.g.append(expr)
+        self.lbg += lb
+        self.ubg += ub
+        self.ng += len(lb)
+        return list(range(self.ng - len(lb), self.ng))
+
+    def input_rows(self, uu: Any, a: float, b: float) -> list[int]:
+        """The four inequalities of ``U`` (2) as two two-sided rows."""
+        import casadi as ca
+
+        al, be = uu[0] / a, uu[1] / b
+        return self.rows(ca.vertcat(al + be, al - be), [-1.0, -1.0], [1.0, 1.0])
+
+    def build(
+        self,
+        ds: tuple[float, ...],
+        stage_fns: list[Any],
+        term: Any,
+        sc: Scenario,
+        sig: float,
+        xr: Any,
+    ) -> dict[str, Any]:
+        """Common first input, one chain per scenario (inputs in ``U``, dynamics, (28), the
+        epigraph row ``sigma (J^s - gamma) <= 0``), then ``gamma``; ``xr`` is the
+        parameter ``xi_r(t_k)``.  Returns the NLP for ``nlpsol``."""
+        import casadi as ca
+
+        a, b = sc.robot.a, sc.robot.b
+        xi0 = ca.SX.sym("xi0", 3)
+        u0 = ca.SX.sym("u0", 2)
+        gamma = ca.SX.sym("gamma")
+        self.var(u0)
+        self.input_rows(u0, a, b)
+        for si, dval in enumerate(ds):
+            xk = xi0
+            Js = 0
+            for j in range(len(stage_fns)):
+                uk = u0
+                if j > 0:
+                    uk = ca.SX.sym(f"u{si}_{j}", 2)
+                    self.idx_u[si, j - 1] = self.var(uk)
+                    self.rows_in[si, j - 1] = self.input_rows(uk, a, b)
+                F, L = stage_fns[j](xk, uk, xr, dval)
+                Js += L
+                xk = ca.SX.sym(f"x{si}_{j + 1}", 3)
+                self.idx_x[si, j] = self.var(xk)
+                self.rows_gap[si, j] = self.rows(xk - F, [0.0] * 3, [0.0] * 3)
+            LN, hN = term(xk, xr)
+            Js += LN
+            end = self.rows(hN, [-np.inf], [1.0])
+            end += self.rows(sig * (Js - gamma), [-np.inf], [0.0])
+            self.rows_end[si] = end
+        self.var(gamma)
+        return {
+            "x": ca.vertcat(*self.w),
+            "p": ca.vertcat(xi0, xr),
+            "f": sig * gamma,
+            "g": ca.vertcat(*self.g),
+        }
+
+
+def _rollout(N: int, stage_fns: list[Any], term: Any) -> Any:
+    """``mm_rollout (xi0, xr, U[2xN], d) -> (X[3xN+1], J, hN)``: one input sequence under
+    one constant disturbance."""
+    import casadi as ca
+
+    xi0 = ca.SX.sym("xi0", 3)
+    xr = ca.SX.sym("xr", 3)
+    d = ca.SX.sym("d")
+    U = ca.SX.sym("U", 2, N)
+    X = [xi0]
+    Jr = 0
+    for j in range(N):
+        F, L = stage_fns[j](X[-1], U[:, j], xr, d)
+        Jr += L
+        X.append(F)
+    LN, hN = term(X[-1], xr)
+    return ca.Function("mm_rollout", [xi0, xr, U, d], [ca.horzcat(*X), Jr + LN, hN])

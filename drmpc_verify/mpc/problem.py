@@ -49,7 +49,7 @@ so the problem imposes ``||p_rf(t_k + T)|| <= eps - eta T``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -75,6 +75,8 @@ __all__ = [
     "StageProblem",
     "problem1",
     "robust_problem",
+    "piece_cost",
+    "terminal_function",
 ]
 
 STATE_CONSTRAINT_NODES = ("grid", "substeps")
@@ -112,13 +114,8 @@ class TranscriptionOptions:
             raise OptionError("objective_scale", self.objective_scale, "a finite number > 0")
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "integrator": self.integrator,
-            "quadrature": self.quadrature,
-            "substeps": self.substeps,
-            "state_constraint": self.state_constraint,
-            "objective_scale": self.objective_scale,
-        }
+        """The options by name, JSON-safe."""
+        return asdict(self)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -251,8 +248,6 @@ def _stage_functions(
 
     a, rho = scenario.robot.a, scenario.robot.rho
     b = scenario.robot.b
-    vr, wr = scenario.reference.vr, scenario.reference.wr
-    P, Q = scenario.weights.P, scenario.weights.Q
     delta, T = scenario.horizon.delta, scenario.horizon.T
     M = opts.substeps
     x = ca.SX.sym("x", 3)
@@ -261,15 +256,7 @@ def _stage_functions(
     s = ca.SX.sym("s")
     h = delta / M
     xs = nodes_flow(x, u, delta, M, rho, opts.integrator)
-    wts = quadrature_weights(opts.quadrature, M, delta)
-    # The node offsets s + i h are symbolic in s: build the reference at t_k + s + i h
-    # from the closed form with a symbolic offset.
-    L = 0
-    refs = []
-    for i in range(M + 1):
-        ref_i = _reference_symbolic(xr, s + i * h, vr, wr)
-        refs.append(ref_i)
-        L += wts[i] * running_cost(xs[i], u, ref_i, P, Q, vr, rho)
+    L, refs = piece_cost(scenario, opts, xs, u, xr, s, [i * h for i in range(M + 1)])
     alpha = (u[0] + alpha_shift) / a
     beta = u[1] / b
     rows = [alpha + beta, alpha - beta]
@@ -290,15 +277,56 @@ def _stage_functions(
         ["x", "u", "xr", "s"],
         ["F", "L", "h"],
     )
-    pN, _ = body_error(x, reference_offset(xr, T, vr, wr))
-    term = ca.Function(
-        "terminal",
-        [x, xr],
-        [0.5 * ca.sumsqr(pN), ca.sumsqr(pN) / terminal_radius**2],
-        ["x", "xr"],
-        ["L", "h"],
+    return stage, terminal_function(scenario, terminal_radius), tuple(names)
+
+
+def piece_cost(
+    scenario: Scenario,
+    opts: TranscriptionOptions,
+    xs: list[Any],
+    u: Any,
+    xr: Any,
+    s: Any,
+    node_offsets: list[float],
+) -> tuple[Any, list[Any]]:
+    """The running part of the cost (10) over one piece by the quadrature of ``opts``.
+
+    ``xs[i]`` is the state at the node ``t_k + s + node_offsets[i]`` (``s`` symbolic: the
+    piece's offset in the horizon), ``u`` the piece's input, ``xr = xi_r(t_k)``; the
+    reference at the nodes is the closed form of (1) with a symbolic offset.  Returns the
+    cost (SX) and the reference at the nodes.
+    """
+    sc = scenario
+    wts = quadrature_weights(opts.quadrature, opts.substeps, sc.horizon.delta)
+    vr, wr = sc.reference.vr, sc.reference.wr
+    L = 0
+    refs = []
+    for i, off in enumerate(node_offsets):
+        ref_i = _reference_symbolic(xr, s + off, vr, wr)
+        refs.append(ref_i)
+        L += wts[i] * running_cost(xs[i], u, ref_i, sc.weights.P, sc.weights.Q, vr, sc.robot.rho)
+    return L, refs
+
+
+def terminal_function(
+    scenario: Scenario, radius: float, name: str = "terminal", *, xr: Any = None
+) -> Any:
+    """``(x, xr) -> (L_N, h_N)``: the terminal cost of (10) and the terminal row
+    ``||p_rf(t_k + T)||^2 / radius^2 <= 1`` ((28) for Problem 1 and the min-max baseline).
+
+    ``xr``: the SX symbol to use for ``xi_r(t_k)`` (default a new one).  Called with that
+    same symbol, CasADi reuses the nodes that depend on it alone (the reference at
+    ``t_k + T``) instead of evaluating them again.
+    """
+    import casadi as ca
+
+    sc = scenario
+    x = ca.SX.sym("x", 3)
+    xr = ca.SX.sym("xr", 3) if xr is None else xr
+    pN, _ = body_error(x, reference_offset(xr, sc.horizon.T, sc.reference.vr, sc.reference.wr))
+    return ca.Function(
+        name, [x, xr], [0.5 * ca.sumsqr(pN), ca.sumsqr(pN) / radius**2], ["x", "xr"], ["L", "h"]
     )
-    return stage, term, tuple(names)
 
 
 def _reference_symbolic(xr: Any, s: Any, vr: float, wr: float) -> Any:
@@ -319,6 +347,49 @@ def _bounds(N: int, nh_input: int, n_state: int, c_input: float) -> tuple[np.nda
     lb = np.vstack([np.full((nh_input, N), -c_input), np.full((n_state, N), -np.inf)])
     ub = np.vstack([np.full((nh_input, N), c_input), np.full((n_state, N), 1.0)])
     return lb, ub
+
+
+def _chain_problem(
+    name: str,
+    scenario: Scenario,
+    opts: TranscriptionOptions,
+    *,
+    alpha_shift: float,
+    c_input: float,
+    state_radius: float | None,
+    terminal_radius: float,
+    terminal_row: str,
+    info: dict[str, Any],
+) -> StageProblem:
+    """The :class:`StageProblem` with input rows ``|alpha +- beta| <= c_input`` (26) or (2),
+    the state rows (27) if ``state_radius`` is given and the terminal row of radius
+    ``terminal_radius`` (28)."""
+    stage, term, names = _stage_functions(
+        scenario,
+        opts,
+        alpha_shift=alpha_shift,
+        state_radius=state_radius,
+        terminal_radius=terminal_radius,
+    )
+    N = scenario.horizon.N
+    lb, ub = _bounds(N, 2, len(names) - 2, c_input)
+    return StageProblem(
+        name=name,
+        N=N,
+        delta=scenario.horizon.delta,
+        T=scenario.horizon.T,
+        stage=stage,
+        terminal=term,
+        lbh=lb,
+        ubh=ub,
+        lbN=np.array([-np.inf]),
+        ubN=np.array([1.0]),
+        row_names=names,
+        terminal_row_names=(terminal_row,),
+        sigma=opts.objective_scale,
+        options=opts,
+        info=info,
+    )
 
 
 def problem1(
@@ -347,27 +418,15 @@ def problem1(
     else:
         shift, c_in = 0.0, 1.0 - vrho / a
     rho_N = min(eps, r)
-    stage, term, names = _stage_functions(
-        scenario, opts, alpha_shift=shift, state_radius=r, terminal_radius=rho_N
-    )
-    N = scenario.horizon.N
-    n_state = len(names) - 2
-    lb, ub = _bounds(N, 2, n_state, c_in)
-    return StageProblem(
-        name="problem1",
-        N=N,
-        delta=scenario.horizon.delta,
-        T=scenario.horizon.T,
-        stage=stage,
-        terminal=term,
-        lbh=lb,
-        ubh=ub,
-        lbN=np.array([-np.inf]),
-        ubN=np.array([1.0]),
-        row_names=names,
-        terminal_row_names=("terminal(28)",),
-        sigma=opts.objective_scale,
-        options=opts,
+    return _chain_problem(
+        "problem1",
+        scenario,
+        opts,
+        alpha_shift=shift,
+        c_input=c_in,
+        state_radius=r,
+        terminal_radius=rho_N,
+        terminal_row="terminal(28)",
         info={
             "input_set": f"tightened-{constants.tightening}",
             "input_shift": shift,
@@ -403,26 +462,15 @@ def robust_problem(
             "||p_rf(t_k+T)|| <= eps - eta T is not empty",
             "robust MPC [34]",
         )
-    stage, term, names = _stage_functions(
-        scenario, opts, alpha_shift=0.0, state_radius=None, terminal_radius=radius
-    )
-    N = scenario.horizon.N
-    lb, ub = _bounds(N, 2, 0, 1.0)
-    return StageProblem(
-        name="robust",
-        N=N,
-        delta=scenario.horizon.delta,
-        T=T,
-        stage=stage,
-        terminal=term,
-        lbh=lb,
-        ubh=ub,
-        lbN=np.array([-np.inf]),
-        ubN=np.array([1.0]),
-        row_names=names,
-        terminal_row_names=("terminal(restricted)",),
-        sigma=opts.objective_scale,
-        options=opts,
+    return _chain_problem(
+        "robust",
+        scenario,
+        opts,
+        alpha_shift=0.0,
+        c_input=1.0,
+        state_radius=None,
+        terminal_radius=radius,
+        terminal_row="terminal(restricted)",
         info={
             "input_set": "U",
             "input_shift": 0.0,

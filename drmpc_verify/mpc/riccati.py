@@ -56,14 +56,6 @@ import numpy as np
 
 from drmpc_verify.mpc import kkt
 from drmpc_verify.mpc.compile import cached_function
-from drmpc_verify.mpc.kkt import (
-    NewtonResult,
-    clipped,
-    mx_point,
-    stage_kkt,
-    terminal_kkt,
-    verdict,
-)
 from drmpc_verify.mpc.problem import BIG, StageProblem
 
 __all__ = ["RiccatiSolver"]
@@ -73,31 +65,15 @@ __all__ = ["RiccatiSolver"]
 _SX_OPTS: dict[str, Any] = {"cse": True}
 
 
-class RiccatiSolver:
+class RiccatiSolver(kkt.StageNewton):
     """Riccati-based semi-smooth Newton solver for one :class:`StageProblem`.
 
-    Parameters
-    ----------
-    prob : StageProblem
-    compile : bool
-        Compile the iteration to C (cached, see :mod:`drmpc_verify.mpc.compile`);
-        ``False`` evaluates it in CasADi's virtual machine (same numbers, slower).
-    tol, max_iter
-        As :class:`drmpc_verify.mpc.ssn.NewtonSolver`.
+    Parameters as :class:`~drmpc_verify.mpc.kkt.StageNewton` (``compile``: the whole
+    iteration, one function).
     """
 
-    def __init__(
-        self,
-        prob: StageProblem,
-        *,
-        compile: bool | str = True,
-        tol: float = 1e-10,
-        max_iter: int = 10,
-    ) -> None:
-        self.prob = prob
-        self.tol = float(tol)
-        self.max_iter = int(max_iter)
-        self.N, self.nh, self.nhN = prob.N, prob.nh, prob.nhN
+    def _build(self, compile: bool | str) -> None:
+        prob = self.prob
         rows = _row_classes(prob)
         self.row_classes = {"mixed": rows.im, "state": rows.ip}
         # layout of the flat primal-dual vector W (column-major blocks, as CasADi's vec)
@@ -163,28 +139,15 @@ class RiccatiSolver:
         return [v.copy() for v in self._views(self._wn)], self._info.copy()
 
     # ------------------------------------------------------------------ solve
-    def solve(
-        self,
-        Z: np.ndarray,
-        XN: np.ndarray,
-        LAM: np.ndarray,
-        MU: np.ndarray,
-        MUN: np.ndarray,
-        xi0: np.ndarray,
-        xr: np.ndarray,
-    ) -> NewtonResult:
-        """Run Newton from the given primal-dual guess; never raises on numerical failure.
+    def _iterate(self) -> tuple[str, int]:
+        """Residual, test, Riccati step, until :func:`~drmpc_verify.mpc.kkt.verdict`.
 
-        Shapes as :meth:`drmpc_verify.mpc.ssn.NewtonSolver.solve`.
-        """
-        t0 = time.perf_counter()
-        self._load(Z, XN, LAM, MU, MUN, xi0, xr)
+        The iteration function returns the residual at the point and the step; after a step
+        the residual at the new point is evaluated alone (first derivatives only), and the
+        full iteration is called again only if that point has not converged."""
         it = 0
         r0 = None
         info = self._info
-        # the iteration function returns the residual at the point and the step; after a
-        # step the residual at the new point is evaluated alone (first derivatives only), and
-        # the full iteration is called again only if that point has not converged
         full = True
         while True:
             if full:
@@ -195,40 +158,28 @@ class RiccatiSolver:
                 ok = self._rbuf.ret() == 0
             rmax = float(info[:3].max())
             if not ok or not math.isfinite(rmax):
-                status = "non-finite residual"
-                break
+                return "non-finite residual", it
             if r0 is None:
                 r0 = rmax
-            done = verdict(rmax, r0, it, self.tol, self.max_iter)
+            done = kkt.verdict(rmax, r0, it, self.tol, self.max_iter)
             if done is not None:
-                status = done
-                break
+                return done, it
             if not full:
                 full = True
                 continue
             if info[4] != 0:
-                status = "active state row at stage 0"
-                break
+                return "active state row at stage 0", it
             if not math.isfinite(float(self._wn.sum())):
-                status = "singular stage QP"
-                break
+                return "singular stage QP", it
             self._w[:] = self._wn
             it += 1
             full = False
-        Zr, XNr, LAMr, MUr, MUNr = self._views(self._w.copy())
-        return NewtonResult(
-            converged=status == "converged",
-            status=status,
-            iterations=it,
-            residual=(float(info[0]), float(info[1]), float(info[2])),
-            Z=Zr,
-            XN=XNr,
-            LAM=LAMr,
-            MU=MUr,
-            MUN=MUNr,
-            J=float(info[3]),
-            solve_time=time.perf_counter() - t0,
-        )
+
+    def _point(self) -> dict[str, np.ndarray]:
+        return dict(zip(kkt.POINT, self._views(self._w.copy()), strict=True))
+
+    def _residual(self) -> tuple[np.ndarray, float]:
+        return self._info[:3], float(self._info[3])
 
 
 # ---------------------------------------------------------------------- the CasADi functions
@@ -315,7 +266,7 @@ def _stage_functions(prob: StageProblem, R: _Rows) -> tuple[Any, Any]:
     mu, s = ca.SX.sym("mu", nh), ca.SX.sym("s")
     lb, ub = ca.SX.sym("lb", nh), ca.SX.sym("ub", nh)
     xr = ca.SX.sym("xr", 3)
-    k = stage_kkt(prob, z, lam, lamn, mu, s, lb, ub, xr)
+    k = kkt.stage_kkt(prob, z, lam, lamn, mu, s, lb, ub, xr)
     act, e = k.rows.act, k.rows.bnd
     c = k.F - xn
     residuals = [
@@ -354,7 +305,7 @@ def _terminal_functions(prob: StageProblem, R: _Rows) -> tuple[Any, Any]:
     muN = ca.SX.sym("muN", nhN)
     lbN, ubN = ca.SX.sym("lbN", nhN), ca.SX.sym("ubN", nhN)
     xr = ca.SX.sym("xr", 3)
-    k = terminal_kkt(prob, xN, lam, muN, lbN, ubN, xr)
+    k = kkt.terminal_kkt(prob, xN, lam, muN, lbN, ubN, xr)
     residuals = [
         ca.mmax(ca.fabs(k.stat)),
         ca.mmax(ca.fabs(k.rows.ncp)) if nhN else ca.SX(0),
@@ -508,12 +459,12 @@ def _iteration_functions(
     N = prob.N
     stage_d, stage_r = _stage_functions(prob, R)
     term_d, term_r = _terminal_functions(prob, R)
-    ins = mx_point(prob)
+    ins = kkt.mx_point(prob)
     Zm, XNm, LAMm, MUm, MUNm, XI0m, XRm = ins
     XNXT = ca.horzcat(Zm[:3, 1:], XNm)
-    S, LB, UB = ca.DM(prob.offsets).T, clipped(prob.lbh), clipped(prob.ubh)
+    S, LB, UB = ca.DM(prob.offsets).T, kkt.clipped(prob.lbh), kkt.clipped(prob.ubh)
     sargs = [Zm, XNXT, LAMm[:, :N], LAMm[:, 1:], MUm, S, LB, UB, XRm]
-    targs = [XNm, LAMm[:, N], MUNm, clipped(prob.lbN), clipped(prob.ubN), XRm]
+    targs = [XNm, LAMm[:, N], MUNm, kkt.clipped(prob.lbN), kkt.clipped(prob.ubN), XRm]
     d = stage_d.map(N, "serial")(*sargs)
     t = term_d(*targs)
 

@@ -43,7 +43,9 @@ import numpy as np
 
 from drmpc_verify.mpc.compile import compile_function
 from drmpc_verify.mpc.kkt import (
+    POINT,
     NewtonResult,
+    StageNewton,
     clipped,
     mx_point,
     stage_kkt,
@@ -55,34 +57,15 @@ from drmpc_verify.mpc.problem import StageProblem
 __all__ = ["NewtonResult", "NewtonSolver"]
 
 
-class NewtonSolver:
+class NewtonSolver(StageNewton):
     """Semi-smooth Newton solver for one :class:`StageProblem` (build once, solve many times).
 
-    Parameters
-    ----------
-    prob : StageProblem
-    compile : bool
-        Compile the per-stage KKT block function to C (cached, see
-        :mod:`drmpc_verify.mpc.compile`).  ``False`` evaluates it in CasADi's
-        virtual machine (same numbers, several times slower).
-    tol : float
-        Tolerance of the convergence test (scaled problem).
-    max_iter : int
-        Newton steps before giving up.
+    Parameters as :class:`~drmpc_verify.mpc.kkt.StageNewton` (``compile``: the per-stage KKT
+    block functions; the CasADi VM is several times slower).
     """
 
-    def __init__(
-        self,
-        prob: StageProblem,
-        *,
-        compile: bool | str = True,
-        tol: float = 1e-10,
-        max_iter: int = 10,
-    ) -> None:
-        self.prob = prob
-        self.tol = float(tol)
-        self.max_iter = int(max_iter)
-        self.N, self.nh, self.nhN = prob.N, prob.nh, prob.nhN
+    def _build(self, compile: bool | str) -> None:
+        prob = self.prob
         self.nyj = 8 + prob.nh
         t0 = time.perf_counter()
         blk_c, how1 = compile_function(_stage_block(prob), enable=compile)
@@ -121,22 +104,8 @@ class NewtonSolver:
             self._sbuf.set_res(i, a.data)
 
     # ------------------------------------------------------------------ solve
-    def solve(
-        self,
-        Z: np.ndarray,
-        XN: np.ndarray,
-        LAM: np.ndarray,
-        MU: np.ndarray,
-        MUN: np.ndarray,
-        xi0: np.ndarray,
-        xr: np.ndarray,
-    ) -> NewtonResult:
-        """Run Newton from the given primal-dual guess; never raises on numerical failure.
-
-        Shapes: ``Z (5, N)``, ``XN (3,)``, ``LAM (3, N+1)``, ``MU (nh, N)``, ``MUN (nhN,)``.
-        """
-        t0 = time.perf_counter()
-        cur, nxt = self._cur, self._nxt
+    def _load(self, Z: Any, XN: Any, LAM: Any, MU: Any, MUN: Any, xi0: Any, xr: Any) -> None:
+        cur = self._cur
         cur[0][:] = np.asarray(Z).T
         cur[1][:] = np.ravel(XN)
         cur[2][:] = np.asarray(LAM).T
@@ -144,41 +113,37 @@ class NewtonSolver:
         cur[4][:] = np.ravel(MUN)
         self._par[0][:] = np.ravel(xi0)
         self._par[1][:] = np.ravel(xr)
+
+    def _iterate(self) -> tuple[str, int]:
+        """Residual, test, step by sparse QR, until :func:`~drmpc_verify.mpc.kkt.verdict`."""
+        cur, nxt = self._cur, self._nxt
         it = 0
         r0 = None
         res = self._res
         while True:
             self._reval()
             if self._rbuf.ret() != 0 or not np.all(np.isfinite(res)):
-                status = "non-finite residual"
-                break
+                return "non-finite residual", it
             rmax = float(res.max())
             if r0 is None:
                 r0 = rmax
             done = verdict(rmax, r0, it, self.tol, self.max_iter)
             if done is not None:
-                status = done
-                break
+                return done, it
             self._seval()
             if self._sbuf.ret() != 0:
-                status = "singular KKT matrix"
-                break
+                return "singular KKT matrix", it
             for c, n_ in zip(cur, nxt, strict=True):
                 c[:] = n_
             it += 1
-        return NewtonResult(
-            converged=status == "converged",
-            status=status,
-            iterations=it,
-            residual=(float(res[0]), float(res[1]), float(res[2])),
-            Z=cur[0].T.copy(),
-            XN=cur[1].copy(),
-            LAM=cur[2].T.copy(),
-            MU=cur[3].T.copy(),
-            MUN=cur[4].copy(),
-            J=float(self._J[0]),
-            solve_time=time.perf_counter() - t0,
-        )
+
+    def _point(self) -> dict[str, np.ndarray]:
+        cur = self._cur
+        blocks = [cur[0].T, cur[1], cur[2].T, cur[3].T, cur[4]]
+        return {k: b.copy() for k, b in zip(POINT, blocks, strict=True)}
+
+    def _residual(self) -> tuple[np.ndarray, float]:
+        return self._res, float(self._J[0])
 
 
 # ---------------------------------------------------------------------- the CasADi functions
