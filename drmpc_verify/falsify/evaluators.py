@@ -33,7 +33,26 @@ def closed_loop(
 ) -> tuple[Any, Any]:
     """Simulate ``sc`` and monitor the run; both cached (runs are deterministic).
 
-    Returns ``(SimulationResult, MonitorReport)``.
+    The run comes from :func:`drmpc_verify.monitors.simulate_cached`; the report is kept (up to
+    64) by scenario digest, controller, duration, ``q`` reading and run.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario to run (its observer, disturbance and readings are used as they are).
+    q_reading : {"sqrt", "max"}, optional
+        Reading of ``q`` in the value bounds (44)-(49) of the monitors; ``"sqrt"`` by default.
+    controller : str, optional
+        Name in the controller registry (``"drmpc"``, the paper's Algorithm 1, by default).
+    duration : float, optional
+        Simulated time (s), a multiple of ``delta``; default ``sc.simulation.duration``.
+
+    Returns
+    -------
+    result : SimulationResult
+        The closed-loop run.
+    report : MonitorReport
+        The online monitors evaluated on it (:func:`drmpc_verify.monitors.monitor`).
     """
     from drmpc_verify.monitors.core import monitor, simulate_cached
 
@@ -130,6 +149,24 @@ def error_state_pose(sc: Scenario, p: Sequence[float], theta_rf: float) -> list[
 
     Inverts ``p = R(theta_f)^T (p_r - p_f)``, ``theta_rf = theta_r - theta_f``
     (body convention) at the reference's initial pose.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario whose reference initial pose ``xi_r(t0)`` is used.
+    p : (2,) sequence of float
+        Wanted position error ``p_rf(t0)`` (m), in the body frame.
+    theta_rf : float
+        Wanted heading error ``theta_rf(t0)`` (rad).
+
+    Returns
+    -------
+    list of float
+        ``[x_f, y_f, theta_f]``, the follower pose ``xi_f(t0)``.
+
+    Notes
+    -----
+    Inverts (4)-(5).
     """
     xr, yr, thr = sc.reference.pose0
     thf = thr - float(theta_rf)
@@ -157,6 +194,19 @@ def omega_f_excursion(
     where ``ratio = (k1|x| + k2|y|) / ((a - varrho)(lambda_f - lambda_r))``
     (``> 1`` outside ``Omega_f``) and ``p_norm_max_ratio`` is the largest
     ``||p(t)|| / ||p(0)||`` (``<= 1`` is the invariance of balls, Lemma 4's proof).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario: gains ``k~1, k~2`` of (13), ``v_r``, ``omega_r``, ``rho``, ``a`` and the
+        initial error (4)-(5) at ``t0``.
+    duration : float, optional
+        Integrated time (s); default ``sc.simulation.duration``.
+    h : float, optional
+        RK4 step (s), ``1e-3`` by default.
+    varrho : float, optional
+        ``varrho`` in the level ``(a - varrho)(lambda_f - lambda_r)`` of ``Omega_f``; default:
+        the scenario's design value (:func:`drmpc_verify.certify.problem1_constants`).
 
     Notes
     -----

@@ -37,6 +37,14 @@ class Outcome:
     details: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        """The outcome as a JSON-safe dictionary (non-finite margins as the encoder's rule).
+
+        Returns
+        -------
+        dict
+            ``claim``, ``margin``, ``normalized_margin``, ``failed``, ``monitor``,
+            ``first_failure_time`` and ``details``.
+        """
         from drmpc_verify.monitors.core import _json_safe
 
         return {
@@ -93,6 +101,15 @@ class Claim:
     note: str = ""
 
     def to_dict(self) -> dict[str, Any]:
+        """The claim's description as a JSON-safe dictionary (``falsify --list --json``).
+
+        Returns
+        -------
+        dict
+            The fields named in ``_CLAIM_KEYS``: ``name``, ``statement``, ``reference``, ``kind``,
+            ``monitors``, ``duration``, ``observers``, ``q_reading`` and ``note`` (not the
+            evaluator or strategy callables).
+        """
         from drmpc_verify.jsonio import fields_dict
 
         return fields_dict(self, _CLAIM_KEYS)
@@ -136,6 +153,10 @@ class FalsifyResult:
 
     @builtins.property  # the field ``property`` shadows the builtin in this class body
     def margin(self) -> float | None:
+        """Margin of the counterexample's outcome (``< 0`` refutes), or ``None`` without one.
+
+        The same number as ``outcome.margin``: the deciding monitor's margin with its tolerance.
+        """
         return None if self.outcome is None else self.outcome.margin
 
     @builtins.property
@@ -146,6 +167,16 @@ class FalsifyResult:
         return round(self.examples_tried / self.elapsed, 3)
 
     def to_dict(self) -> dict[str, Any]:
+        """The result as a JSON-safe dictionary (the ``falsify --json`` report).
+
+        Returns
+        -------
+        dict
+            The search's figures (``found``, ``examples_tried``, ``seed``, ``budget``, ``elapsed_s``,
+            ``examples_per_s``), the claim's ``statement``, ``reference`` and ``kind``, and the
+            counterexample (as :meth:`Scenario.to_dict`), its ``margin``, ``monitor``,
+            ``first_failure_time`` and ``outcome``.
+        """
         from drmpc_verify.monitors.core import _json_safe
 
         return {

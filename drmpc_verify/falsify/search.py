@@ -86,6 +86,8 @@ def falsify(
 
     Parameters
     ----------
+    name : str
+        Name of a registered claim (:func:`claim_names`).
     base : Scenario, optional
         Search around this scenario (see :func:`claim_strategy`).
     budget : int
@@ -98,6 +100,12 @@ def falsify(
         is kept.
     progress : callable, optional
         Called after every evaluation with ``{"tried", "best_margin", "found"}``.
+    duration : float, optional
+        Simulated seconds per example, overriding the claim's; it must be an integer multiple of
+        every ``delta`` the search may draw (:func:`search_deltas`), never rounded.
+    base_label : str, optional
+        How the base scenario is named in the result (``FalsifyResult.base``): the preset name or
+        the scenario file given on the command line.
 
     Returns
     -------
@@ -242,7 +250,30 @@ def _run_search(search: Callable[[], None], state: _SearchState) -> str:
 def write_counterexample(
     result: FalsifyResult, directory: str | Path, *, stem: str | None = None
 ) -> tuple[Path, Path]:
-    """Write ``<stem>.toml`` (the scenario) and ``<stem>.json`` (the report) into ``directory``."""
+    """Write ``<stem>.toml`` (the scenario) and ``<stem>.json`` (the report) into ``directory``.
+
+    Both files are written together (a failure leaves neither behind); the scenario is renamed
+    ``counterexample-<property>`` and its description names the claim and the margin.
+
+    Parameters
+    ----------
+    result : FalsifyResult
+        A result with a counterexample (``found = True``).
+    directory : str or Path
+        Existing directory to write into.
+    stem : str, optional
+        File name without suffix; default the claim's name.
+
+    Returns
+    -------
+    toml_path, json_path : Path
+        The two files written.
+
+    Raises
+    ------
+    OptionError
+        If ``result`` has no counterexample.
+    """
     from drmpc_verify.io import write_files
     from drmpc_verify.jsonio import dumps
 
@@ -303,7 +334,25 @@ def get_claim(name: str) -> Claim:
 
 
 def evaluate_claim(name: str, sc: Scenario) -> Outcome:
-    """Evaluate a claim on one scenario (simulating it if needed)."""
+    """Evaluate a claim on one scenario (simulating it if needed).
+
+    Parameters
+    ----------
+    name : str
+        Name of a registered claim (:func:`claim_names`).
+    sc : Scenario
+        The scenario to evaluate it on.
+
+    Returns
+    -------
+    Outcome
+        The claim's margin on ``sc`` and whether it failed.
+
+    Raises
+    ------
+    OptionError
+        If ``name`` is not a registered claim.
+    """
     c = get_claim(name)
     if c.evaluator is not None:
         return c.evaluator(sc, c)
@@ -323,6 +372,23 @@ def claim_strategy(
     initial state, for most claims).  With ``base`` (``--preset``/``--scenario``):
     the base's design is kept and its initial state and disturbance (inside its
     class) vary, unless the claim has its own strategy.
+
+    Parameters
+    ----------
+    name : str
+        Name of a registered claim (:func:`claim_names`).
+    base : Scenario, optional
+        The base scenario (``--preset``/``--scenario``).
+    duration : float, optional
+        Simulated seconds per example; default the claim's ``duration``.
+    around_base : bool, optional
+        With ``base``: vary only its initial state and disturbance (``True``, the default), or
+        draw certified designs from its defaults (``False``).
+
+    Returns
+    -------
+    hypothesis.strategies.SearchStrategy
+        A strategy of :class:`Scenario`.
     """
     c = get_claim(name)
     dur = c.duration if duration is None else float(duration)
