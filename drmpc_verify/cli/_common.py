@@ -1,15 +1,19 @@
-"""What every command shares: the scenario source, the reading flags, ``-q``, output.
+"""What every command shares: its spec, the scenario source, the reading flags, ``-q``, output.
 
-The reading flags are built from one table, :data:`READING_FLAGS`: adding a reading of
-the paper's ambiguous passages to every command that takes readings is one line there
-(and the field in :class:`drmpc_verify.scenario.Reading`).
+Each command module ``drmpc_verify.cli.<name>`` declares one :class:`Command` (its
+``--help`` texts, the function adding its options, the function running it);
+:func:`drmpc_verify.cli.main.build_parser` adds them in order.  The reading flags are built
+from one table, :data:`READING_FLAGS`: adding a reading of the paper's ambiguous passages to
+every command that takes readings is one line there (and the field in
+:class:`drmpc_verify.scenario.Reading`).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +21,7 @@ from drmpc_verify.errors import ScenarioError
 from drmpc_verify.scenario import COMPENSATIONS, LAMBDA_R_READINGS, TIGHTENINGS
 
 __all__ = [
+    "Command",
     "READING_FLAGS",
     "add_scenario_source",
     "add_reading_flags",
@@ -25,9 +30,48 @@ __all__ = [
     "has_source",
     "reading_from_args",
     "with_reading",
+    "executor_options",
     "note",
     "emit",
+    "write_or_print",
 ]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Command:
+    """One ``drmpc-verify`` subcommand.
+
+    Attributes
+    ----------
+    name : str
+        The subcommand (``certify``, ``simulate``, ...).
+    help : str
+        Its line in ``drmpc-verify --help``.
+    description : str
+        The paragraph of ``drmpc-verify NAME --help`` (argparse folds the white space).
+    options : callable
+        ``options(parser)`` adds the command's own options, in ``--help`` order.
+    run : callable
+        ``run(args) -> int``: runs the command on the parsed arguments, returns the exit status.
+    quiet : str
+        The help of ``-q/--quiet``, which every command takes, listed last.
+    """
+
+    name: str
+    help: str
+    description: str
+    options: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+    quiet: str = "no progress or notes on stderr"
+
+    def add_parser(self, sub: Any) -> argparse.ArgumentParser:
+        """Add this command to an argparse ``subparsers`` object; returns its parser."""
+        p = sub.add_parser(self.name, help=self.help, description=self.description)
+        self.options(p)
+        add_quiet(p, self.quiet)
+        p.set_defaults(func=self.run)
+        return p
+
 
 #: ``(Reading field, flag, choices, help)``, one line per reading.
 READING_FLAGS: tuple[tuple[str, str, Sequence[str], str], ...] = (
@@ -93,6 +137,7 @@ def add_reading_flags(
 
 
 def add_quiet(p: argparse.ArgumentParser, help_: str = "no progress or notes on stderr") -> None:
+    """``-q/--quiet`` with the help ``help_``."""
     p.add_argument("-q", "--quiet", action="store_true", help=help_)
 
 
@@ -146,6 +191,20 @@ def with_reading(args: argparse.Namespace, sc: Any) -> Any:
     return sc.with_reading(**{field: getattr(rd, field) for field, *_ in READING_FLAGS})
 
 
+def executor_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``executor``, ``workers``, ``scheduler`` of the commands that run in parallel
+    (``campaign``, ``margins``), as keyword arguments of their search.
+
+    Raises
+    ------
+    ScenarioError
+        ``--scheduler`` without ``--executor dask``.
+    """
+    if args.scheduler and args.executor != "dask":
+        raise ScenarioError("--scheduler", args.scheduler, "only with --executor dask")
+    return {"executor": args.executor, "workers": args.workers, "scheduler": args.scheduler}
+
+
 def note(args: argparse.Namespace, message: str) -> None:
     """An informational line on stderr (suppressed by ``-q``)."""
     if not getattr(args, "quiet", False):
@@ -161,3 +220,9 @@ def emit(text: str, files: Sequence[tuple[Path, bytes | str]] = ()) -> None:
         write_files(files)
     if text:
         sys.stdout.write(text)
+
+
+def write_or_print(out: Path | None, text: str) -> None:
+    """``text`` written atomically to ``out``, or on standard output when ``out`` is ``None``
+    (no ``-o``, or ``-o -``)."""
+    emit("" if out else text, [(out, text)] if out else [])

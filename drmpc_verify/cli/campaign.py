@@ -13,28 +13,13 @@ import signal
 import sys
 from typing import Any
 
-from drmpc_verify.cli._common import add_quiet, note
+from drmpc_verify.cli._common import Command, executor_options, note
 
-__all__ = ["add_parser", "run"]
+__all__ = ["COMMAND", "run"]
 
 
-def add_parser(sub: Any) -> argparse.ArgumentParser:
-    """Add ``campaign`` to an argparse ``subparsers`` object."""
-    p = sub.add_parser(
-        "campaign",
-        help="run a campaign of closed-loop runs over grids / random draws",
-        description="Expand a campaign file (a base scenario and the axes to vary: grids and "
-        "seeded random draws over disturbances, initial poses, varrho/eps, readings, "
-        "controllers) into closed-loop runs and execute them in parallel. Each run's "
-        "record (summary, every monitor's verdict and worst margin, parameters, seed) "
-        "is written to DIR/tasks/<id>.json as it finishes; running the same campaign "
-        "on the same DIR again runs only the missing tasks. Outputs: "
-        "results.parquet (+ results.csv when small), summary.json, summary.md, "
-        "failures/<id>.toml (runs failing a monitor, replayable with `drmpc-verify "
-        "simulate --scenario`). File format: see drmpc_verify.campaign and "
-        "examples/campaign-*.toml. Exit status: 0 done; 1 with --check when a run "
-        "raised or failed a monitor; 2 bad input (nothing written); 130 interrupted.",
-    )
+def _options(p: argparse.ArgumentParser) -> None:
+    """The options of ``campaign``, in ``--help`` order."""
     p.add_argument("file", metavar="FILE", help="campaign TOML file ('-' reads standard input)")
     p.add_argument(
         "--executor",
@@ -81,9 +66,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--check", action="store_true", help="exit 1 when a run raised or failed a monitor"
     )
-    add_quiet(p, "no progress on stderr")
-    p.set_defaults(func=run)
-    return p
 
 
 def run(args: argparse.Namespace) -> int:
@@ -93,8 +75,7 @@ def run(args: argparse.Namespace) -> int:
     from drmpc_verify.io import check_output_dir
     from drmpc_verify.jsonio import dumps
 
-    if args.scheduler and args.executor != "dask":
-        raise ScenarioError("--scheduler", args.scheduler, "only with --executor dask")
+    parallel = executor_options(args)
     from drmpc_verify._extras import check
 
     check("drmpc-verify campaign", "pyarrow")
@@ -129,9 +110,7 @@ def run(args: argparse.Namespace) -> int:
         run_ = run_campaign(
             campaign,
             out,
-            executor=args.executor,
-            workers=args.workers,
-            scheduler=args.scheduler,
+            **parallel,
             retry_failed=args.retry_failed,
             progress=not args.quiet,
             force=args.force,
@@ -156,3 +135,23 @@ def run(args: argparse.Namespace) -> int:
     if args.check:
         return 1 if (s["failed"] or s["verdicts"]["fails"]) else 0
     return 0
+
+
+COMMAND = Command(
+    name="campaign",
+    help="run a campaign of closed-loop runs over grids / random draws",
+    description="Expand a campaign file (a base scenario and the axes to vary: grids and "
+    "seeded random draws over disturbances, initial poses, varrho/eps, readings, "
+    "controllers) into closed-loop runs and execute them in parallel. Each run's "
+    "record (summary, every monitor's verdict and worst margin, parameters, seed) "
+    "is written to DIR/tasks/<id>.json as it finishes; running the same campaign "
+    "on the same DIR again runs only the missing tasks. Outputs: "
+    "results.parquet (+ results.csv when small), summary.json, summary.md, "
+    "failures/<id>.toml (runs failing a monitor, replayable with `drmpc-verify "
+    "simulate --scenario`). File format: see drmpc_verify.campaign and "
+    "examples/campaign-*.toml. Exit status: 0 done; 1 with --check when a run "
+    "raised or failed a monitor; 2 bad input (nothing written); 130 interrupted.",
+    options=_options,
+    run=run,
+    quiet="no progress on stderr",
+)

@@ -13,31 +13,21 @@ from pathlib import Path
 from typing import Any
 
 from drmpc_verify.cli._common import (
-    add_quiet,
+    Command,
     add_reading_flags,
     add_scenario_source,
-    emit,
     has_source,
     load_source,
     note,
     reading_from_args,
+    write_or_print,
 )
 
-__all__ = ["add_parser", "run"]
+__all__ = ["COMMAND", "run"]
 
 
-def add_parser(sub: Any) -> argparse.ArgumentParser:
-    """Add ``certify`` to an argparse ``subparsers`` object."""
-    p = sub.add_parser(
-        "certify",
-        help="certify a design against every offline condition of the paper",
-        description="Compute every offline condition of the paper (Lemma 1, observers, transient "
-        "bound, Assumptions 1-2, Lemmas 3-4, Theorem 1, Remark 2, the consistency of "
-        "the equations) with guaranteed bounds, and emit a certificate. Without "
-        "--preset/--scenario, certifies both presets and prints a short table. "
-        "Exit status: 0 certificate produced; 1 with --check when any condition "
-        "fails or is inconclusive; 2 on bad input (nothing written).",
-    )
+def _options(p: argparse.ArgumentParser) -> None:
+    """The options of ``certify``, in ``--help`` order."""
     add_scenario_source(p)
     p.add_argument(
         "--check",
@@ -54,9 +44,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "otherwise, or markdown when -o ends in .md)",
     )
     p.add_argument("-o", "--output", metavar="FILE", help="write the certificate here (atomically)")
-    add_quiet(p)
-    p.set_defaults(func=run)
-    return p
 
 
 def _table(certs: dict[str, Any]) -> str:
@@ -101,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
             text = "\n".join(c.to_markdown() for c in certs.values())
         else:
             text = _table(certs)
-        emit("" if out else text, [(out, text)] if out else [])
+        write_or_print(out, text)
         if args.check:
             return 0 if all(c.verdict == "holds" for c in certs.values()) else 1
         return 0
@@ -115,9 +102,23 @@ def run(args: argparse.Namespace) -> int:
         else:
             fmt = "markdown" if sys.stdout.isatty() else "json"
     text = cert.to_json() if fmt == "json" else cert.to_markdown()
-    emit("" if out else text, [(out, text)] if out else [])
+    write_or_print(out, text)
     if out is not None:
         note(args, f"certificate ({fmt}) written to {args.output}: verdict {cert.verdict}")
     if args.check:
         return 0 if cert.verdict == "holds" else 1
     return 0
+
+
+COMMAND = Command(
+    name="certify",
+    help="certify a design against every offline condition of the paper",
+    description="Compute every offline condition of the paper (Lemma 1, observers, transient "
+    "bound, Assumptions 1-2, Lemmas 3-4, Theorem 1, Remark 2, the consistency of "
+    "the equations) with guaranteed bounds, and emit a certificate. Without "
+    "--preset/--scenario, certifies both presets and prints a short table. "
+    "Exit status: 0 certificate produced; 1 with --check when any condition "
+    "fails or is inconclusive; 2 on bad input (nothing written).",
+    options=_options,
+    run=run,
+)

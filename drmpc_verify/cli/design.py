@@ -13,7 +13,7 @@ import sys
 from typing import Any
 
 from drmpc_verify.cli._common import (
-    add_quiet,
+    Command,
     add_reading_flags,
     add_scenario_source,
     load_source,
@@ -21,24 +21,11 @@ from drmpc_verify.cli._common import (
     reading_from_args,
 )
 
-__all__ = ["add_parser", "run"]
+__all__ = ["COMMAND", "run"]
 
 
-def add_parser(sub: Any) -> argparse.ArgumentParser:
-    """Add ``design`` to an argparse ``subparsers`` object."""
-    p = sub.add_parser(
-        "design",
-        help="choose gains, varrho and eps that satisfy every certificate condition",
-        description="Choose the terminal gains k1, k2 (Lemma 1), the observer gain (L1 of DOB "
-        "(14), or L of DOB (19) by pole placement and/or an LMI, with the certified "
-        "transient peak in the objective), varrho and eps, with the largest smallest "
-        "normalized margin of the certificate (max-margin, ties broken "
-        "lexicographically) or the largest disturbance bound eta (max-eta). The "
-        "design is re-certified by the certificate code. When no design certifies, "
-        "prints a computed explanation. Without --preset/--scenario: paper-dob19. "
-        "Exit status: 0 a certified design; 1 none exists (nothing written); 2 bad "
-        "input (nothing written).",
-    )
+def _options(p: argparse.ArgumentParser) -> None:
+    """The options of ``design``, in ``--help`` order."""
     add_scenario_source(p)
     p.add_argument(
         "--objective",
@@ -87,9 +74,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="write the certified design as a scenario TOML (atomically; only when "
         "the design certifies; '-' writes it on stdout after the report)",
     )
-    add_quiet(p)
-    p.set_defaults(func=run)
-    return p
 
 
 def run(args: argparse.Namespace) -> int:
@@ -141,6 +125,23 @@ def run(args: argparse.Namespace) -> int:
             line += f"; nothing written to {args.output}"
         print(line, file=sys.stderr)
     return 0 if res.success else 1
+
+
+COMMAND = Command(
+    name="design",
+    help="choose gains, varrho and eps that satisfy every certificate condition",
+    description="Choose the terminal gains k1, k2 (Lemma 1), the observer gain (L1 of DOB "
+    "(14), or L of DOB (19) by pole placement and/or an LMI, with the certified "
+    "transient peak in the objective), varrho and eps, with the largest smallest "
+    "normalized margin of the certificate (max-margin, ties broken "
+    "lexicographically) or the largest disturbance bound eta (max-eta). The "
+    "design is re-certified by the certificate code. When no design certifies, "
+    "prints a computed explanation. Without --preset/--scenario: paper-dob19. "
+    "Exit status: 0 a certified design; 1 none exists (nothing written); 2 bad "
+    "input (nothing written).",
+    options=_options,
+    run=run,
+)
 
 
 def _no_design_line(res: Any) -> str:

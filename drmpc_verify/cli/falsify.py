@@ -13,26 +13,13 @@ import argparse
 import sys
 from typing import Any
 
-from drmpc_verify.cli._common import add_quiet, add_scenario_source, has_source, load_source, note
+from drmpc_verify.cli._common import Command, add_scenario_source, has_source, load_source, note
 
-__all__ = ["add_parser", "run"]
+__all__ = ["COMMAND", "run"]
 
 
-def add_parser(sub: Any) -> argparse.ArgumentParser:
-    """Add ``falsify`` to an argparse ``subparsers`` object."""
-    p = sub.add_parser(
-        "falsify",
-        help="search for a counterexample to a claim of the paper (Hypothesis)",
-        description="Run a Hypothesis search (generation guided towards small margins, then "
-        "shrinking to a minimal scenario) for a counterexample to one named claim: "
-        "the theorems' conclusions, the steps of their proofs, and beliefs stronger "
-        "than the theorems (list them with --list). Without --preset/--scenario the "
-        "search runs over designs the certificate certifies, with feasible initial "
-        "states; with one, around that scenario (its design kept; initial state and "
-        "disturbance varied). A counterexample is written as a scenario TOML "
-        "(replay: drmpc-verify simulate --scenario FILE, or falsify --replay) and a "
-        "JSON report. Exit status: 0 none found; 1 found; 2 bad input.",
-    )
+def _options(p: argparse.ArgumentParser) -> None:
+    """The options of ``falsify``, in ``--help`` order."""
     p.add_argument("--property", metavar="NAME", help="the claim to falsify (see --list)")
     p.add_argument("--list", action="store_true", help="list the claims and exit")
     add_scenario_source(p)
@@ -69,9 +56,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="folder for the counterexample files (default ./counterexamples)",
     )
     p.add_argument("--json", action="store_true", help="print the JSON report on stdout")
-    add_quiet(p)
-    p.set_defaults(func=run)
-    return p
 
 
 def _list() -> int:
@@ -174,3 +158,20 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(dumps(res.to_dict(), indent=2) + "\n")
     return 1 if res.found else 0
+
+
+COMMAND = Command(
+    name="falsify",
+    help="search for a counterexample to a claim of the paper (Hypothesis)",
+    description="Run a Hypothesis search (generation guided towards small margins, then "
+    "shrinking to a minimal scenario) for a counterexample to one named claim: "
+    "the theorems' conclusions, the steps of their proofs, and beliefs stronger "
+    "than the theorems (list them with --list). Without --preset/--scenario the "
+    "search runs over designs the certificate certifies, with feasible initial "
+    "states; with one, around that scenario (its design kept; initial state and "
+    "disturbance varied). A counterexample is written as a scenario TOML "
+    "(replay: drmpc-verify simulate --scenario FILE, or falsify --replay) and a "
+    "JSON report. Exit status: 0 none found; 1 found; 2 bad input.",
+    options=_options,
+    run=run,
+)

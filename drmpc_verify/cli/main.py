@@ -41,9 +41,8 @@ __all__ = [
 #: <drmpc_verify.cli._common.READING_FLAGS>`); the name other modules used.
 add_reading_args = add_reading_flags
 
-#: The commands, in ``--help`` order: each module ``drmpc_verify.cli.<name>`` has
-#: ``add_parser(subparsers)`` (or ``add_<name>_parser``), which sets ``func`` to the function
-#: that runs it.
+#: The commands, in ``--help`` order: each module ``drmpc_verify.cli.<name>`` declares its
+#: :class:`~drmpc_verify.cli._common.Command` as ``COMMAND``.
 COMMANDS = (
     "certify",
     "scenario",
@@ -86,8 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"drmpc-verify {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        m = importlib.import_module(f"drmpc_verify.cli.{name}")
-        (getattr(m, "add_parser", None) or getattr(m, f"add_{name}_parser"))(sub)
+        importlib.import_module(f"drmpc_verify.cli.{name}").COMMAND.add_parser(sub)
     return p
 
 

@@ -12,51 +12,38 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
 
-from drmpc_verify.cli._common import add_quiet, note
+from drmpc_verify.cli._common import Command, note
 
-__all__ = ["add_parser", "run"]
+__all__ = ["COMMAND", "run"]
 
 
-def add_parser(sub: Any) -> argparse.ArgumentParser:
-    """Add ``monitor`` to an argparse ``subparsers`` object."""
-    m = sub.add_parser(
-        "monitor",
-        help="evaluate the online monitors on a saved closed-loop run",
-        description="Evaluate every online monitor (candidate (31), Lemma 3-4, (49), Remark 2, "
-        "observer bounds, stronger claims) on a run saved by `drmpc-verify simulate "
-        "-o RUN.npz`, print the summary and write the report next to the run "
-        "(RUN.npz.monitors.json) or to -o. Exit status: 0 done; 1 with --check when "
-        "a monitor of the paper's claims failed; 2 bad input.",
-    )
-    m.add_argument("result", metavar="RUN.npz", help="a result written by simulate -o")
-    m.add_argument(
+def _options(p: argparse.ArgumentParser) -> None:
+    """The options of ``monitor``, in ``--help`` order."""
+    p.add_argument("result", metavar="RUN.npz", help="a result written by simulate -o")
+    p.add_argument(
         "-o",
         "--output",
         metavar="FILE.json",
         help="where to write the report (default RUN.npz.monitors.json)",
     )
-    m.add_argument(
+    p.add_argument(
         "--q-reading",
         choices=["sqrt", "max"],
         default="sqrt",
         help="reading of q in (44)-(49): q^2 = max(Q) (sqrt, sound; default) or q = max(Q) (max)",
     )
-    m.add_argument(
+    p.add_argument(
         "--format",
         choices=["text", "json"],
         default="text",
         help="summary on stdout (default text)",
     )
-    m.add_argument(
+    p.add_argument(
         "--check",
         action="store_true",
         help="exit 1 when a monitor of the paper's claims (not stronger.*) failed",
     )
-    add_quiet(m)
-    m.set_defaults(func=run)
-    return m
 
 
 def run(args: argparse.Namespace) -> int:
@@ -89,3 +76,16 @@ def run(args: argparse.Namespace) -> int:
     note(args, f"monitor report written to {path}")
     bad = rep.failed(kinds=("theorem", "proof", "claim", "repaired"))
     return 1 if (args.check and bad) else 0
+
+
+COMMAND = Command(
+    name="monitor",
+    help="evaluate the online monitors on a saved closed-loop run",
+    description="Evaluate every online monitor (candidate (31), Lemma 3-4, (49), Remark 2, "
+    "observer bounds, stronger claims) on a run saved by `drmpc-verify simulate "
+    "-o RUN.npz`, print the summary and write the report next to the run "
+    "(RUN.npz.monitors.json) or to -o. Exit status: 0 done; 1 with --check when "
+    "a monitor of the paper's claims failed; 2 bad input.",
+    options=_options,
+    run=run,
+)

@@ -12,23 +12,13 @@ import argparse
 import sys
 from typing import Any
 
-from drmpc_verify.cli._common import add_quiet, add_scenario_source
+from drmpc_verify.cli._common import Command, add_scenario_source
 
-__all__ = ["add_parser", "run"]
+__all__ = ["COMMAND", "run"]
 
 
-def add_parser(sub: Any) -> argparse.ArgumentParser:
-    """Add ``report`` to an argparse ``subparsers`` object."""
-    p = sub.add_parser(
-        "report",
-        help="execute the notebooks of notebooks/ and build HTML reports",
-        description="Execute the report notebooks (jupytext percent scripts in notebooks/) "
-        "headless, with the scenario and durations injected as parameters, and export "
-        "each as a self-contained HTML file with embedded figures, plus an index.html "
-        "with one line of verdicts per report. Without --preset/--scenario the reports "
-        "cover every preset. A cell that raises stops the build: nothing is written. "
-        "Exit status: 0 built; 1 a notebook failed; 2 bad input.",
-    )
+def _options(p: argparse.ArgumentParser) -> None:
+    """The options of ``report``, in ``--help`` order."""
     add_scenario_source(p)
     p.add_argument(
         "--notebook",
@@ -59,9 +49,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         metavar="DIR",
         help="folder of the notebooks (default: the ones installed with the package)",
     )
-    add_quiet(p, "no progress on stderr")
-    p.set_defaults(func=run)
-    return p
 
 
 def run(args: argparse.Namespace) -> int:
@@ -107,3 +94,18 @@ def run(args: argparse.Namespace) -> int:
         print(f"{r.name:<13} {r.html}  {r.line}")
     print(f"index: {build.index} ({build.seconds:.1f} s)")
     return 0
+
+
+COMMAND = Command(
+    name="report",
+    help="execute the notebooks of notebooks/ and build HTML reports",
+    description="Execute the report notebooks (jupytext percent scripts in notebooks/) "
+    "headless, with the scenario and durations injected as parameters, and export "
+    "each as a self-contained HTML file with embedded figures, plus an index.html "
+    "with one line of verdicts per report. Without --preset/--scenario the reports "
+    "cover every preset. A cell that raises stops the build: nothing is written. "
+    "Exit status: 0 built; 1 a notebook failed; 2 bad input.",
+    options=_options,
+    run=run,
+    quiet="no progress on stderr",
+)

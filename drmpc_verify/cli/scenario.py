@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
-from typing import Any
 
-from drmpc_verify.cli._common import add_quiet, emit
+from drmpc_verify.cli._common import Command, write_or_print
 
-__all__ = ["add_parser", "run", "parse_changes"]
+__all__ = ["COMMAND", "run", "parse_changes"]
 
 
 def parse_changes(items: Sequence[str]) -> dict[str, object]:
@@ -36,13 +35,8 @@ def parse_changes(items: Sequence[str]) -> dict[str, object]:
     return out
 
 
-def add_parser(sub: Any) -> argparse.ArgumentParser:
-    """Add ``scenario`` to an argparse ``subparsers`` object."""
-    p = sub.add_parser(
-        "scenario",
-        help="write a preset as the TOML that --scenario reads",
-        description="Write a built-in preset as an editable scenario TOML file.",
-    )
+def _options(p: argparse.ArgumentParser) -> None:
+    """The options of ``scenario``, in ``--help`` order."""
     p.add_argument("--preset", metavar="NAME", required=True, help="paper-dob14 or paper-dob19")
     p.add_argument(
         "--set",
@@ -54,9 +48,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "VALUE is read as a TOML value (number, string, array); the result is re-validated",
     )
     p.add_argument("-o", "--output", metavar="FILE", help="write here (default: stdout)")
-    add_quiet(p)
-    p.set_defaults(func=run)
-    return p
 
 
 def run(args: argparse.Namespace) -> int:
@@ -69,5 +60,14 @@ def run(args: argparse.Namespace) -> int:
     if args.changes:
         sc = sc.replace(parse_changes(args.changes))
     text = sc.to_toml()
-    emit("" if out else text, [(out, text)] if out else [])
+    write_or_print(out, text)
     return 0
+
+
+COMMAND = Command(
+    name="scenario",
+    help="write a preset as the TOML that --scenario reads",
+    description="Write a built-in preset as an editable scenario TOML file.",
+    options=_options,
+    run=run,
+)

@@ -1,6 +1,6 @@
 """``drmpc-verify simulate``: run the closed loop of Algorithm 1 and summarise it.
 
-Registered by :mod:`drmpc_verify.cli.main` through :func:`add_parser`; :func:`run_simulate`
+Registered by :mod:`drmpc_verify.cli.main` through :data:`COMMAND`; :func:`run_simulate`
 returns the exit status:
 
 * 0: the run reached the requested duration (failed solves, if any, are in the
@@ -24,24 +24,14 @@ import argparse
 import sys
 from typing import Any
 
-from drmpc_verify.cli._common import add_quiet, add_reading_flags, add_scenario_source
+from drmpc_verify.cli._common import Command, add_reading_flags, add_scenario_source
 from drmpc_verify.errors import DrmpcError, ScenarioError
 
-__all__ = ["add_parser", "add_simulate_parser", "run_simulate"]
+__all__ = ["COMMAND", "add_simulate_parser", "run_simulate"]
 
 
-def add_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add the ``simulate`` sub-command to an ``argparse`` sub-parser collection."""
-    p = subparsers.add_parser(
-        "simulate",
-        help="run the closed loop (Algorithm 1) and summarise it",
-        description="Simulate the closed loop of Algorithm 1 for a scenario: the true follower (3) "
-        "with the scenario's disturbance, the DOB (14) or (19), and Problem 1 solved "
-        "at every sampling instant (or a baseline controller). Prints a summary; "
-        "optionally saves every recorded signal (-o FILE.npz) and a figure "
-        "(--plot FILE.png). Exit status: 0 run completed; 1 run stopped early "
-        "(Problem 1 infeasible at t0); 2 bad input (nothing written).",
-    )
+def _options(p: argparse.ArgumentParser) -> None:
+    """The options of ``simulate``, in ``--help`` order."""
     add_scenario_source(
         p, preset_help="built-in preset: paper-dob14 or paper-dob19 (default: paper-dob14)"
     )
@@ -95,13 +85,6 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "observer bounds); the summary then says which ever failed, first when and by how "
         "much, and with -o the report is written next to the run as FILE.npz.monitors.json",
     )
-    add_quiet(p, "no progress bar")
-    p.set_defaults(func=run_simulate)
-    return p
-
-
-#: The former name of :func:`add_parser`.
-add_simulate_parser = add_parser
 
 
 def _validate(args: argparse.Namespace) -> dict[str, Any]:
@@ -208,3 +191,21 @@ def run_simulate(args: argparse.Namespace) -> int:
         if mon is not None:
             sys.stdout.write(mon.summary_text() + "\n")
     return 0 if res.metadata["termination"] == "completed" else 1
+
+
+COMMAND = Command(
+    name="simulate",
+    help="run the closed loop (Algorithm 1) and summarise it",
+    description="Simulate the closed loop of Algorithm 1 for a scenario: the true follower (3) "
+    "with the scenario's disturbance, the DOB (14) or (19), and Problem 1 solved "
+    "at every sampling instant (or a baseline controller). Prints a summary; "
+    "optionally saves every recorded signal (-o FILE.npz) and a figure "
+    "(--plot FILE.png). Exit status: 0 run completed; 1 run stopped early "
+    "(Problem 1 infeasible at t0); 2 bad input (nothing written).",
+    options=_options,
+    run=run_simulate,
+    quiet="no progress bar",
+)
+
+#: ``add_simulate_parser(subparsers)``: the former way to add ``simulate`` to a parser.
+add_simulate_parser = COMMAND.add_parser
