@@ -156,6 +156,7 @@ def check_output_dir(value: Any, option: str) -> Path:
     Returns
     -------
     Path
+        The folder (it may not exist yet: the writer creates it).
 
     Raises
     ------
@@ -191,6 +192,7 @@ def check_input_file(value: Any, option: str, what: str = "file") -> Path:
     Returns
     -------
     Path
+        The file.
 
     Raises
     ------
@@ -264,15 +266,8 @@ def read_text(value: Any, option: str, what: str = "file") -> str:
 def read_toml(value: Any, option: str, what: str = "file") -> tuple[dict[str, Any], str]:
     """A TOML file (or standard input for ``-``): ``(table, source text)``.
 
-    Parameters
-    ----------
-    value, option, what
-        As for :func:`read_bytes`.
-
-    Raises
-    ------
-    PathError
-        The file cannot be read or decoded, or is not valid TOML (line and column named).
+    :func:`read_text` (same ``value``, ``option``, ``what``, same errors), then parsed:
+    a :class:`PathError` also when the text is not valid TOML (line and column named).
     """
     text = read_text(value, option, what)
     try:

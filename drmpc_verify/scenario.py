@@ -16,6 +16,7 @@ corrected (that is the certificate's and the audit's job).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import json
 import math
@@ -97,11 +98,8 @@ class Reading:
     compensation: str = "held"
 
     def to_dict(self) -> dict[str, str]:
-        return {
-            "tightening": self.tightening,
-            "lambda_r": self.lambda_r,
-            "compensation": self.compensation,
-        }
+        """The reading as its ``[reading]`` table (field order)."""
+        return dataclasses.asdict(self)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

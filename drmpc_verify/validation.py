@@ -6,6 +6,10 @@ that names the field, its value, the relation expected and the paper reference (
 parses strings with :func:`parse_number`; library entry points check typed values with
 :func:`check_number`, :func:`check_integer`, :func:`check_choice`; every simulated
 duration, whatever the command, goes through :func:`check_duration`.
+
+Every check takes the field or option first (``name``, named in the message), then the
+value to check (``value``; ``text``, the option's text or ``None`` when it was not given,
+for the parsers), and returns the value checked.
 """
 
 from __future__ import annotations
@@ -46,10 +50,8 @@ def check_number(
 
     Parameters
     ----------
-    name : str
-        The field or option, for the message.
-    value : object
-        The value to check.
+    name, value
+        The field or option and the value (see the module docstring).
     positive, nonneg : bool
         Require ``> 0`` / ``>= 0``.
     finite : bool
@@ -90,10 +92,8 @@ def check_integer(
 
     Parameters
     ----------
-    name : str
-        The field or option, for the message.
-    value : object
-        The value to check.
+    name, value
+        The field or option and the value (see the module docstring).
     minimum, maximum : int, optional
         Inclusive bounds.
 
@@ -116,10 +116,8 @@ def check_choice(name: str, value: Any, allowed: Iterable[str]) -> str:
 
     Parameters
     ----------
-    name : str
-        The field or option, for the message.
-    value : object
-        The value to check.
+    name, value
+        The field or option and the value (see the module docstring).
     allowed : iterable of str
         The accepted names (listed in the message).
 
@@ -236,10 +234,8 @@ def parse_number(
 
     Parameters
     ----------
-    name : str
-        The option, for the message.
-    text : str or None
-        The option's text.
+    name, text
+        The option and its text (see the module docstring).
     positive, nonneg : bool
         Require ``> 0`` / ``>= 0``.
     ref : str
@@ -266,10 +262,8 @@ def parse_integer(name: str, text: str | None, *, minimum: int | None = None) ->
 
     Parameters
     ----------
-    name : str
-        The option, for the message.
-    text : str or None
-        The option's text.
+    name, text
+        The option and its text (see the module docstring).
     minimum : int, optional
         Inclusive lower bound.
 

@@ -263,8 +263,6 @@ def _resolve_source(source: Any) -> tuple[str, list[Scenario] | None]:
 
 
 # --------------------------------------------------------------------------- build
-# Long by design: the build is one transaction (temporary folder, execute and export each
-# notebook, index, move into place); kept together so that a failure leaves nothing behind.
 def build_reports(
     scenario_or_preset: Any = None,
     notebooks: Sequence[str] | None = None,
@@ -313,12 +311,75 @@ def build_reports(
     OptionError, ScenarioError
         Unknown notebook name or bad scenario.
     """
+    t_start = time.perf_counter()
+    nb_dir, names, label, scenarios = _checked_inputs(
+        scenario_or_preset, notebooks, notebooks_dir, duration, quick
+    )
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    timeout = int(timeout if timeout is not None else (300 if quick else 1200))
+    # One transaction: everything is built in a temporary folder inside `out` and moved into
+    # place only when every notebook has succeeded, so a failure leaves nothing behind.
+    tmp = Path(tempfile.mkdtemp(prefix=".report-build-", dir=out))
+    try:
+        params = _parameters(tmp, scenarios, label, quick, duration)
+        built = [
+            _build_one(f"[{k}/{len(names)}] {name}", name, nb_dir, params, tmp, timeout, progress)
+            for k, name in enumerate(names, start=1)
+        ]
+        results = _install(built, out, tmp, label, quick)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    total = time.perf_counter() - t_start
+    _say(progress, f"built {len(results)} report(s) in {total:.1f} s: {out / 'index.html'}")
+    return ReportBuild(
+        out_dir=out,
+        index=out / "index.html",
+        reports=tuple(results),
+        seconds=total,
+        quick=bool(quick),
+        source=label,
+        parameters={k: v for k, v in params.items() if k not in ("SCENARIO_FILES", "CACHE_DIR")},
+    )
+
+
+def _say(progress: Callable[[str], None] | None, msg: str) -> None:
+    """One progress line (nothing without ``progress``)."""
+    if progress is not None:
+        progress(msg)
+
+
+def _checked_inputs(
+    source: Any,
+    notebooks: Sequence[str] | None,
+    notebooks_dir: str | Path | None,
+    duration: float | None,
+    quick: bool,
+) -> tuple[Path, list[str], str, list[Scenario] | None]:
+    """Everything :func:`build_reports` checks before a notebook starts: the ``report`` extra,
+    the notebooks (:func:`_select_notebooks`), the source, the duration; returns
+    ``(notebooks folder, names, source label, scenarios or None for every preset)``."""
     from drmpc_verify._extras import check
 
     # the builder and what the notebooks import (the `report` extra brings all of them)
     check("drmpc-verify report", *REPORT_MODULES, extra="report")
-    t_start = time.perf_counter()
     nb_dir = Path(notebooks_dir) if notebooks_dir is not None else default_notebooks_dir()
+    names = _select_notebooks(nb_dir, notebooks)
+    label, scenarios = _resolve_source(source)
+    _check_report_duration(duration, quick, scenarios)
+    return nb_dir, names, label, scenarios
+
+
+def _select_notebooks(nb_dir: Path, notebooks: Sequence[str] | None) -> list[str]:
+    """The notebooks to build, in build order, without repeats (``None`` or empty: all).
+
+    Raises
+    ------
+    ReportError
+        ``nb_dir`` is not a folder, or holds no notebook.
+    OptionError
+        A name that is not a notebook of ``nb_dir``.
+    """
     if not nb_dir.is_dir():
         raise ReportError(
             f"notebooks folder {str(nb_dir)!r} does not exist (build from a source "
@@ -337,102 +398,106 @@ def build_reports(
                 names.append(n)
     if not names:
         raise ReportError(f"no notebooks found in {str(nb_dir)!r}")
-    label, scenarios = _resolve_source(scenario_or_preset)
-    _check_report_duration(duration, quick, scenarios)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    timeout = int(timeout if timeout is not None else (300 if quick else 1200))
+    return names
 
-    def say(msg: str) -> None:
-        if progress is not None:
-            progress(msg)
 
-    tmp = Path(tempfile.mkdtemp(prefix=".report-build-", dir=out))
-    try:
-        scen_dir = tmp / "scenarios"
-        scen_dir.mkdir()
-        scen_files: dict[str, str] = {}
-        if scenarios is not None:
-            for i, sc in enumerate(scenarios):
-                f = scen_dir / f"{i:02d}-{sc.name}.toml"
-                sc.write_toml(f)
-                scen_files[sc.name] = str(f)
-        params = {
-            "SCENARIO_FILES": scen_files,  # {} means every preset
-            "SOURCE": label,
-            "QUICK": bool(quick),
-            "DURATION": None
-            if duration is None and not quick
-            else float(duration if duration is not None else QUICK_DURATION),
-        }
-        work = tmp / "work"
-        work.mkdir()
-        cache = work / "cache"
-        cache.mkdir()
-        params["CACHE_DIR"] = str(cache)  # closed-loop runs shared by the notebooks of a build
-        built: list[tuple[str, str, Path, dict[str, Any], float, int, int]] = []
-        for k, name in enumerate(names, start=1):
-            title = NOTEBOOKS.get(name, (name, ""))[0]
-            say(f"[{k}/{len(names)}] {name}: executing {nb_dir / (name + '.py')}")
-            t0 = time.perf_counter()
-            nb, _ = _execute(name, nb_dir / f"{name}.py", params, work, timeout, progress)
-            summary = _extract_summary(nb)
-            figs = _count_figures(nb)
-            cells = sum(1 for c in nb.cells if c.cell_type == "code")
-            say(f"[{k}/{len(names)}] {name}: exporting HTML ({figs} figures)")
-            html = _export_html(nb, f"{title} — drmpc_verify")
-            (tmp / f"{name}.html").write_text(html, encoding="utf-8")
-            dt = time.perf_counter() - t0
-            say(
-                f"[{k}/{len(names)}] {name}: done in {dt:.1f} s — "
-                f"{summary.get('line', '(no summary)')}"
-            )
-            built.append((name, title, tmp / f"{name}.html", summary, dt, cells, figs))
+def _parameters(
+    tmp: Path,
+    scenarios: Sequence[Scenario] | None,
+    label: str,
+    quick: bool,
+    duration: float | None,
+) -> dict[str, Any]:
+    """The parameters cell of every notebook; writes the scenarios as TOML files and makes
+    the work folder (``work/``, with the closed-loop runs' cache) in the build folder ``tmp``."""
+    scen_dir = tmp / "scenarios"
+    scen_dir.mkdir()
+    scen_files: dict[str, str] = {}
+    if scenarios is not None:
+        for i, sc in enumerate(scenarios):
+            f = scen_dir / f"{i:02d}-{sc.name}.toml"
+            sc.write_toml(f)
+            scen_files[sc.name] = str(f)
+    cache = tmp / "work" / "cache"
+    cache.mkdir(parents=True)
+    return {
+        "SCENARIO_FILES": scen_files,  # {} means every preset
+        "SOURCE": label,
+        "QUICK": bool(quick),
+        "DURATION": None
+        if duration is None and not quick
+        else float(duration if duration is not None else QUICK_DURATION),
+        "CACHE_DIR": str(cache),  # closed-loop runs shared by the notebooks of a build
+    }
 
-        # Everything succeeded: move the reports into place, then the index.
-        results = []
-        entries = []
-        for name, title, p, summary, dt, cells, figs in built:
-            dest = out / p.name
-            os.replace(p, dest)
-            results.append(
-                ReportResult(
-                    name=name,
-                    title=title,
-                    html=dest,
-                    summary=summary,
-                    seconds=dt,
-                    cells=cells,
-                    figures=figs,
-                )
+
+#: One executed and exported notebook before it is moved into place:
+#: ``(name, title, html in the build folder, summary, seconds, code cells, figures)``.
+_Built = tuple[str, str, Path, dict[str, Any], float, int, int]
+
+
+def _build_one(
+    step: str,
+    name: str,
+    nb_dir: Path,
+    params: dict[str, Any],
+    tmp: Path,
+    timeout: int,
+    progress: Callable[[str], None] | None,
+) -> _Built:
+    """Execute notebook ``name`` and export it as ``tmp/<name>.html`` (``step``: the prefix of
+    the progress lines)."""
+    title = NOTEBOOKS.get(name, (name, ""))[0]
+    _say(progress, f"{step}: executing {nb_dir / (name + '.py')}")
+    t0 = time.perf_counter()
+    nb, _ = _execute(name, nb_dir / f"{name}.py", params, tmp / "work", timeout, progress)
+    summary = _extract_summary(nb)
+    figs = _count_figures(nb)
+    cells = sum(1 for c in nb.cells if c.cell_type == "code")
+    _say(progress, f"{step}: exporting HTML ({figs} figures)")
+    html = _export_html(nb, f"{title} — drmpc_verify")
+    (tmp / f"{name}.html").write_text(html, encoding="utf-8")
+    dt = time.perf_counter() - t0
+    _say(progress, f"{step}: done in {dt:.1f} s — {summary.get('line', '(no summary)')}")
+    return (name, title, tmp / f"{name}.html", summary, dt, cells, figs)
+
+
+def _install(
+    built: Sequence[_Built], out: Path, tmp: Path, label: str, quick: bool
+) -> list[ReportResult]:
+    """Everything succeeded: move the reports into ``out``, then the index (``index.json``,
+    ``index.html``, merged with the entries of reports built before and not rebuilt now)."""
+    results = []
+    entries = []
+    for name, title, p, summary, dt, cells, figs in built:
+        dest = out / p.name
+        os.replace(p, dest)
+        results.append(
+            ReportResult(
+                name=name,
+                title=title,
+                html=dest,
+                summary=summary,
+                seconds=dt,
+                cells=cells,
+                figures=figs,
             )
-            entries.append({**results[-1].to_dict(), "source": label, "quick": bool(quick)})
-        merged = _merged_entries(out, entries, list(NOTEBOOKS))
-        index_json = (
-            json.dumps(
-                {"source": label, "quick": bool(quick), "reports": merged},
-                indent=2,
-                allow_nan=False,
-            )
-            + "\n"
         )
-        (tmp / "index.json").write_text(index_json, encoding="utf-8")
-        (tmp / "index.html").write_text(_index_html(merged, label, quick), encoding="utf-8")
-        os.replace(tmp / "index.json", out / "index.json")
-        os.replace(tmp / "index.html", out / "index.html")
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    total = time.perf_counter() - t_start
-    say(f"built {len(results)} report(s) in {total:.1f} s: {out / 'index.html'}")
-    return ReportBuild(
-        out_dir=out,
-        index=out / "index.html",
-        reports=tuple(results),
-        seconds=total,
-        quick=bool(quick),
-        source=label,
-        parameters={k: v for k, v in params.items() if k not in ("SCENARIO_FILES", "CACHE_DIR")},
+        entries.append({**results[-1].to_dict(), "source": label, "quick": bool(quick)})
+    merged = _merged_entries(out, entries, list(NOTEBOOKS))
+    index_json = (
+        json.dumps(
+            {"source": label, "quick": bool(quick), "reports": merged},
+            indent=2,
+            allow_nan=False,
+        )
+        + "\n"
     )
+    (tmp / "index.json").write_text(index_json, encoding="utf-8")
+    (tmp / "index.html").write_text(_index_html(merged, label, quick), encoding="utf-8")
+    os.replace(tmp / "index.json", out / "index.json")
+    os.replace(tmp / "index.html", out / "index.html")
+    return results
 
 
 # =========================================================================== notebook helpers

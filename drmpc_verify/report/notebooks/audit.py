@@ -41,7 +41,6 @@ CACHE_DIR = None
 
 # %% tags=["remove-input"]
 import math
-import warnings
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -64,18 +63,10 @@ from drmpc_verify.report.build import (
     minmax_duration,
     sec6_claims,
 )
+from drmpc_verify.report.notebook_support import start_notebook
 from drmpc_verify.scenario import LAMBDA_R_READINGS, TIGHTENINGS, Reading, preset
 
-plt.rcParams.update(
-    {
-        "figure.dpi": 100,
-        "axes.grid": True,
-        "grid.alpha": 0.3,
-        "legend.fontsize": 8,
-        "axes.titlesize": 10,
-    }
-)
-warnings.filterwarnings("ignore", category=RuntimeWarning)
+start_notebook("audit")
 
 PAPER = {n: preset(n) for n in ("paper-dob14", "paper-dob19")}
 READINGS = [Reading(tightening=t, lambda_r=l) for t in TIGHTENINGS for l in LAMBDA_R_READINGS]
@@ -541,42 +532,45 @@ claim(
         else "refuted",
     },
 )
-for cid, text, where in (
+
+
+def residual(x):
+    return f"{x.note or x.relation}: residual {x.lhs:.1e}"
+
+
+# the equations the certificate checks symbolically or by automatic differentiation (AD)
+for an, cid, text, where, evidence in (
     (
+        C14,
         "consistency.eq15",
         "(15) follows from (14), (16); −ℓ1 B2 = −L1 is Hurwitz regardless of ξ_f",
         "(14)-(17), Proposition 1",
+        residual,
     ),
     (
+        C14,
         "consistency.matched",
         "the disturbance is matched: B1(θ)[d, 0]ᵀ = B2(θ) d, so (30) cancels it",
         "(3), (30)",
+        residual,
+    ),
+    (
+        C19,
+        "consistency.eq20",
+        "(20) and (22) follow from (19), (21) along (3) with d_v = C d",
+        "(18)-(22)",
+        lambda x: f"{x.note} (AD)",
+    ),
+    (
+        C14,
+        "lemma1.eq12",
+        "(12): ġ + L ≤ 0 under the terminal controller (13)",
+        "Definition 1, Lemma 1",
+        lambda x: x.note,
     ),
 ):
-    x = C14.condition(cid)
-    claim(
-        S,
-        text,
-        where,
-        f"{x.note or x.relation}: residual {x.lhs:.1e}",
-        "reproduced" if x.verdict == "holds" else "refuted",
-    )
-x = C19.condition("consistency.eq20")
-claim(
-    S,
-    "(20) and (22) follow from (19), (21) along (3) with d_v = C d",
-    "(18)-(22)",
-    f"{x.note} (AD)",
-    "reproduced" if x.verdict == "holds" else "refuted",
-)
-x = C14.condition("lemma1.eq12")
-claim(
-    S,
-    "(12): ġ + L ≤ 0 under the terminal controller (13)",
-    "Definition 1, Lemma 1",
-    x.note,
-    "reproduced" if x.verdict == "holds" else "refuted",
-)
+    x = an.condition(cid)
+    claim(S, text, where, evidence(x), "reproduced" if x.verdict == "holds" else "refuted")
 
 # (32): e^{-Lambda t}
 A = obs19.A_err

@@ -32,7 +32,6 @@ DURATION = None
 CACHE_DIR = None
 
 # %% tags=["remove-input"]
-import warnings
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -42,21 +41,11 @@ from scipy.interpolate import RegularGridInterpolator
 
 from drmpc_verify.certify.certificate import certify
 from drmpc_verify.certify.conditions import analyse
-from drmpc_verify.report.build import emit_summary, fmt, load_scenarios, md, md_table
+from drmpc_verify.report.build import emit_summary, fmt, md, md_table
+from drmpc_verify.report.notebook_support import start_notebook
 from drmpc_verify.scenario import LAMBDA_R_READINGS, TIGHTENINGS, Reading
 
-plt.rcParams.update(
-    {
-        "figure.dpi": 100,
-        "axes.grid": True,
-        "grid.alpha": 0.3,
-        "legend.fontsize": 8,
-        "axes.titlesize": 10,
-    }
-)
-warnings.filterwarnings("ignore", category=RuntimeWarning)
-
-SCENARIOS = load_scenarios(SCENARIO_FILES)
+SCENARIOS, _, _ = start_notebook("certificate", SCENARIO_FILES)
 READINGS = [Reading(tightening=t, lambda_r=l) for t in TIGHTENINGS for l in LAMBDA_R_READINGS]
 MARK = {"holds": "holds", "fails": "fails", "inconclusive": "inconclusive"}
 
@@ -297,52 +286,53 @@ def cross_check(sc, rd, fv, fe, margins, nodes):
     return n, bad
 
 
-def region(sc, rd, ax, witness, eps_paper, v_hi, cert):
-    v_w, e_w = witness
-    e_lo = min(e_w, eps_paper if eps_paper is not None else e_w)
-    e_hi = max(e_w, eps_paper if eps_paper is not None else e_w)
-    v_range = (0.0, 1.4 * max(v_w, v_hi, 0.005))
-    e_range = (e_lo - 0.002, e_hi + 0.002)
-    meta = {c.id: c.source for c in cert.conditions}
-    static_fail = sorted(c.id for c in cert.conditions if not c.depends_on and c.verdict != "holds")
-    if HAVE_DESIGN_MAP:
-        rm = region_map(
-            sc, reading=rd, n=161 if QUICK else 241, varrho_range=v_range, eps_range=e_range
-        )
-        fv, fe = rm.varrho, rm.eps
-        grids = {cid: np.asarray(m).T for cid, m in rm.margins.items()}  # -> (varrho, eps)
-        iw, jw = int(np.argmin(np.abs(fv - v_w))), int(np.argmin(np.abs(fe - e_w)))
-        pts = [(iw, jw)] + (
-            []
-            if QUICK
-            else [
-                (i, j) for i in (len(fv) // 2, len(fv) - 1) for j in (0, len(fe) // 2, len(fe) - 1)
-            ]
-        )
-        checked, mismatch = cross_check(sc, rd, fv, fe, grids, pts)
-        source = (
-            f"design API region map, {len(fv)}x{len(fe)} grid; cross-checked against "
-            f"the certificate at {len(pts)} grid node(s): {checked} verdicts, "
-            f"{len(mismatch)} mismatches"
-            + (f" ({', '.join(sorted(set(mismatch)))})" if mismatch else "")
-        )
-    else:
-        vs = np.linspace(*v_range, NV)
-        es = np.linspace(*e_range, NE)
-        marg, verd, _, _ = margin_grid(sc, rd, vs, es)
-        fv, fe = np.linspace(*v_range, 241), np.linspace(*e_range, 241)
-        FV0, FE0 = np.meshgrid(fv, fe, indexing="ij")
-        pts = np.stack([FV0.ravel(), FE0.ravel()], axis=1)
-        grids = {}
-        for cid, M in marg.items():
-            vals = set(verd[cid].ravel())
-            if len(vals) == 1:  # same verdict everywhere on the window
-                grids[cid] = np.full(FV0.shape, 1.0 if vals == {"holds"} else -1.0)
-            else:
-                f = RegularGridInterpolator((vs, es), np.where(np.isfinite(M), M, -1.0))
-                grids[cid] = f(pts).reshape(FV0.shape)
-        source = f"{NV}x{NE} grid of certificates, margins interpolated"
-        mismatch = []
+def map_grids(sc, rd, v_range, e_range, witness):
+    """Margins on the window from the design API's region map, cross-checked against the
+    certificate at the witness (and, in full mode, six more grid nodes)."""
+    rm = region_map(
+        sc, reading=rd, n=161 if QUICK else 241, varrho_range=v_range, eps_range=e_range
+    )
+    fv, fe = rm.varrho, rm.eps
+    grids = {cid: np.asarray(m).T for cid, m in rm.margins.items()}  # -> (varrho, eps)
+    iw, jw = int(np.argmin(np.abs(fv - witness[0]))), int(np.argmin(np.abs(fe - witness[1])))
+    pts = [(iw, jw)] + (
+        []
+        if QUICK
+        else [(i, j) for i in (len(fv) // 2, len(fv) - 1) for j in (0, len(fe) // 2, len(fe) - 1)]
+    )
+    checked, mismatch = cross_check(sc, rd, fv, fe, grids, pts)
+    source = (
+        f"design API region map, {len(fv)}x{len(fe)} grid; cross-checked against "
+        f"the certificate at {len(pts)} grid node(s): {checked} verdicts, "
+        f"{len(mismatch)} mismatches"
+        + (f" ({', '.join(sorted(set(mismatch)))})" if mismatch else "")
+    )
+    return fv, fe, grids, source, mismatch
+
+
+def interpolated_grids(sc, rd, v_range, e_range):
+    """Margins on the window interpolated from an ``NV`` x ``NE`` grid of certificates (a
+    condition with one verdict on the whole window is drawn as that verdict)."""
+    vs = np.linspace(*v_range, NV)
+    es = np.linspace(*e_range, NE)
+    marg, verd, _, _ = margin_grid(sc, rd, vs, es)
+    fv, fe = np.linspace(*v_range, 241), np.linspace(*e_range, 241)
+    FV0, FE0 = np.meshgrid(fv, fe, indexing="ij")
+    pts = np.stack([FV0.ravel(), FE0.ravel()], axis=1)
+    grids = {}
+    for cid, M in marg.items():
+        vals = set(verd[cid].ravel())
+        if len(vals) == 1:  # same verdict everywhere on the window
+            grids[cid] = np.full(FV0.shape, 1.0 if vals == {"holds"} else -1.0)
+        else:
+            f = RegularGridInterpolator((vs, es), np.where(np.isfinite(M), M, -1.0))
+            grids[cid] = f(pts).reshape(FV0.shape)
+    return fv, fe, grids, f"{NV}x{NE} grid of certificates, margins interpolated", []
+
+
+def shade_region(ax, fv, fe, grids, meta):
+    """Each condition's zero contour, and the window shaded where the paper's conditions /
+    all conditions hold; returns ``(paper's hold, all hold, legend handles)``."""
     FV, FE = np.meshgrid(fv, fe, indexing="ij")
     ok_paper = np.ones(FV.shape, dtype=bool)
     ok_all = np.ones(FV.shape, dtype=bool)
@@ -360,6 +350,24 @@ def region(sc, rd, ax, witness, eps_paper, v_hi, cert):
     shade = np.where(ok_all, 2, np.where(ok_paper, 1, 0)).astype(float)
     if shade.max() > 0:
         ax.contourf(FV, FE, shade, levels=[0.5, 1.5, 2.5], colors=["#b7e4b0", "#3c9a3c"], alpha=0.8)
+    return ok_paper, ok_all, handles
+
+
+def region(sc, rd, ax, witness, eps_paper, v_hi, cert):
+    """The admissible (varrho, eps) region of ``sc`` under reading ``rd`` drawn on ``ax``,
+    around the witness and the paper's eps; returns the shaded shares and the sources."""
+    v_w, e_w = witness
+    e_lo = min(e_w, eps_paper if eps_paper is not None else e_w)
+    e_hi = max(e_w, eps_paper if eps_paper is not None else e_w)
+    v_range = (0.0, 1.4 * max(v_w, v_hi, 0.005))
+    e_range = (e_lo - 0.002, e_hi + 0.002)
+    meta = {c.id: c.source for c in cert.conditions}
+    static_fail = sorted(c.id for c in cert.conditions if not c.depends_on and c.verdict != "holds")
+    if HAVE_DESIGN_MAP:
+        fv, fe, grids, source, mismatch = map_grids(sc, rd, v_range, e_range, witness)
+    else:
+        fv, fe, grids, source, mismatch = interpolated_grids(sc, rd, v_range, e_range)
+    ok_paper, ok_all, handles = shade_region(ax, fv, fe, grids, meta)
     if eps_paper is not None:
         ax.axhline(eps_paper, color="k", ls="--", lw=1)
         handles.append(Line2D([], [], color="k", ls="--", label=f"paper eps = {eps_paper:g}"))

@@ -32,38 +32,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import display
 
-from drmpc_verify.report.build import emit_summary, fmt, layer_status, load_scenarios, md, md_table
+from drmpc_verify.report.build import emit_summary, fmt, md, md_table
+from drmpc_verify.report.notebook_support import start_notebook
 from drmpc_verify.scenario import Reading
 
-plt.rcParams.update(
-    {
-        "figure.dpi": 100,
-        "axes.grid": True,
-        "grid.alpha": 0.3,
-        "legend.fontsize": 8,
-        "axes.titlesize": 10,
-    }
-)
-
-LAYER_OK, MISSING = layer_status(
-    "drmpc_verify.design.search:design",
-    "drmpc_verify.design.search:peak_map",
-    "drmpc_verify.design.search:eta_map",
-)
-SCENARIOS = load_scenarios(SCENARIO_FILES)
-if not LAYER_OK:
-    display(
-        md(
-            f"**The design layer ({'; '.join(MISSING)}) is not in this build of the "
-            "toolkit**: this report has nothing to show. It is built against `design(scenario, "
-            "...) -> DesignResult`, `peak_map` and `eta_map`, and fills in when they exist."
-        )
-    )
-    emit_summary(
-        f"not built: design layer missing ({'; '.join(MISSING)})",
-        status="layer-missing",
-        missing=MISSING,
-    )
+SCENARIOS, LAYER_OK, MISSING = start_notebook("design", SCENARIO_FILES)
 
 # Full mode designs under all four readings and maps the admissible eta under the printed
 # reading and the one under which the paper's proofs go through; quick mode only under the

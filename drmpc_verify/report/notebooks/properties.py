@@ -43,43 +43,13 @@ from drmpc_verify.falsify import STORED_COUNTEREXAMPLES
 from drmpc_verify.report.build import (
     emit_summary,
     fmt,
-    layer_status,
-    load_scenarios,
     md,
     md_table,
 )
+from drmpc_verify.report.notebook_support import start_notebook
 
-plt.rcParams.update(
-    {
-        "figure.dpi": 100,
-        "axes.grid": True,
-        "grid.alpha": 0.3,
-        "legend.fontsize": 8,
-        "axes.titlesize": 10,
-    }
-)
-
-LAYER_OK, MISSING = layer_status(
-    "drmpc_verify.falsify.search:evaluate_claim",
-    "drmpc_verify.monitors.core:monitor",
-    "drmpc_verify.sim:simulate",
-)
-SCENARIOS = load_scenarios(SCENARIO_FILES)
+SCENARIOS, LAYER_OK, MISSING = start_notebook("properties", SCENARIO_FILES)
 CX_DIR = Path(COUNTEREXAMPLES_DIR) if COUNTEREXAMPLES_DIR else STORED_COUNTEREXAMPLES
-if not LAYER_OK:
-    display(
-        md(
-            f"**The falsification layer ({'; '.join(MISSING)}) is not in this build of the "
-            "toolkit**: no counterexample can be replayed. This report is built against "
-            "`drmpc_verify.falsify.search` (`evaluate_claim`, `closed_loop`) and the monitors, and "
-            "fills in when they exist."
-        )
-    )
-    emit_summary(
-        f"not built: falsification layer missing ({'; '.join(MISSING)})",
-        status="layer-missing",
-        missing=MISSING,
-    )
 
 # %% [markdown]
 # ## The claims

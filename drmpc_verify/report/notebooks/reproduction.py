@@ -40,14 +40,13 @@ from drmpc_verify.report.build import (
     PAPER_ACTIVE_INTERVAL,
     cached_simulate,
     emit_summary,
-    layer_status,
-    load_scenarios,
     md,
     md_table,
     minmax_duration,
     sec6_claims,
     sec6_observations,
 )
+from drmpc_verify.report.notebook_support import start_notebook
 
 
 def _log_ok(a):
@@ -56,31 +55,7 @@ def _log_ok(a):
     return np.where(a > 0, a, np.nan)
 
 
-plt.rcParams.update(
-    {
-        "figure.dpi": 100,
-        "axes.grid": True,
-        "grid.alpha": 0.3,
-        "legend.fontsize": 8,
-        "axes.titlesize": 10,
-    }
-)
-
-LAYER_OK, MISSING = layer_status("drmpc_verify.sim:simulate")
-SCENARIOS = load_scenarios(SCENARIO_FILES)
-if not LAYER_OK:
-    display(
-        md(
-            f"**The closed-loop simulator ({'; '.join(MISSING)}) is not in this build of the "
-            "toolkit**: no figure of Sec. VI can be reproduced. This report is built against "
-            "`simulate(scenario, controller=..., duration=...)` and fills in when it exists."
-        )
-    )
-    emit_summary(
-        f"not built: simulator layer missing ({'; '.join(MISSING)})",
-        status="layer-missing",
-        missing=MISSING,
-    )
+SCENARIOS, LAYER_OK, MISSING = start_notebook("reproduction", SCENARIO_FILES)
 
 # %% tags=["remove-input"]
 # Durations: the scenario's own (60 s for the paper's presets), or DURATION; min-max MPC
