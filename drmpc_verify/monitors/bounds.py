@@ -34,7 +34,27 @@ Q_READINGS = ("sqrt", "max")
 
 # --------------------------------------------------------------------------- bounds
 def bound_34(I_e: Any, a: float, delta: float) -> np.ndarray:
-    """Right-hand side of (34): ``e^{a delta} int_{t_k}^{t_{k+1}} |e_dv|``."""
+    """Right-hand side of (34): ``e^{a delta} int_{t_k}^{t_{k+1}} |e_dv|``.
+
+    Parameters
+    ----------
+    I_e : float or array_like
+        ``I_e = int_{t_k}^{t_{k+1}} |e_dv(tau)| dtau`` per step (m), the measured integral of the
+        estimation error.
+    a : float
+        Forward-speed limit ``a`` of (2), the Lipschitz constant ``L_f`` of Lemma 2 (m/s).
+    delta : float
+        Sampling period (s).
+
+    Returns
+    -------
+    ndarray
+        The bound on ``||xi_f(t_{k+1}) - xi~*_f(t_{k+1}|t_k)||`` (m), elementwise.
+
+    Notes
+    -----
+    Implements (34) (Gronwall with ``L_f = a``).
+    """
     return math.exp(a * delta) * np.asarray(I_e, dtype=float)
 
 
@@ -46,7 +66,35 @@ def _q2(Q: Sequence[float], q_reading: str) -> float:
 
 
 def bound_45(I_e: Any, *, a: float, T: float, delta: float, r: float, q2: float) -> np.ndarray:
-    """Right-hand side of (45), the bound on ``Delta V_1`` (with ``q^2`` given explicitly)."""
+    """Right-hand side of (45), the bound on ``Delta V_1`` (with ``q^2`` given explicitly).
+
+    ``2 q^2 r/(sqrt(2) a) I_e (T^2/delta - T)^{1/2} (e^{2aT} - e^{2a delta})^{1/2}
+    + q^2/(2a) I_e^2 (e^{2aT} - e^{2a delta})``.
+
+    Parameters
+    ----------
+    I_e : float or array_like
+        ``int_{t_k}^{t_{k+1}} |e_dv|`` per step (m).
+    a : float
+        Forward-speed limit ``a`` of (2) (m/s).
+    T : float
+        Prediction horizon (s).
+    delta : float
+        Sampling period (s).
+    r : float
+        State-constraint radius ``r`` of (27)-(28) (m).
+    q2 : float
+        ``q^2``, the reading of the largest state weight (see :data:`Q_READINGS`).
+
+    Returns
+    -------
+    ndarray
+        The bound, elementwise in ``I_e``.
+
+    Notes
+    -----
+    Implements (45).
+    """
     I = np.asarray(I_e, dtype=float)
     E = math.exp(2 * a * T) - math.exp(2 * a * delta)
     return (

@@ -90,6 +90,10 @@ def candidate_31(
         The optimum ``u*(.|t_k)`` computed at ``t_k``.
     varrho, eps, r : float
         Constants of Problem 1 (:func:`drmpc_verify.paper.terminal.problem1_constants`).
+    sc : Scenario
+        The scenario (horizon, robot, reference, weights, terminal gains and readings).
+    substeps : int, optional
+        RK4 steps per interval of the terminal piece (13) (32 by default).
 
     Notes
     -----

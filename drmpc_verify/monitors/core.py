@@ -334,6 +334,22 @@ def simulate_cached(
 
     Runs are deterministic, so properties that look at the same scenario (and a
     strategy that checks feasibility at ``t0`` by running it) share one run.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario to run.
+    controller : str, optional
+        Name in the controller registry (``"drmpc"``, Algorithm 1, by default).
+    duration : float, optional
+        Simulated time (s), a multiple of ``delta``; default ``scenario.simulation.duration``.
+    **sim_kwargs
+        Passed on to :func:`drmpc_verify.sim.simulate` (part of the key).
+
+    Returns
+    -------
+    SimulationResult
+        The run (the same object for the same key; at most 64 are kept).
     """
     dur = float(duration) if duration is not None else scenario.simulation.duration
     key = f"{scenario.digest()}|{controller}|{dur!r}|{sorted(sim_kwargs.items())!r}"

@@ -66,6 +66,10 @@ def rollout_zoh(xi0: Any, u_seq: Any, delta: float, rho: float) -> np.ndarray:
         Initial follower state.
     u_seq : (n, 2) array_like
         Inputs held over consecutive intervals of length ``delta``.
+    delta : float
+        Sampling period (s), the length of each interval.
+    rho : float
+        Half the wheel base (m) of (3).
 
     Returns
     -------
@@ -121,6 +125,30 @@ def stage_cost_exact(
     interval on the closed-form trajectory (relative error ~1e-12 for the
     paper's time scales).  ``xs`` (the rollout of ``u_seq``) may be passed to
     avoid recomputing it.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario: horizon ``T``, ``delta``, ``N``, ``rho``, the weights ``P``, ``Q`` of (10)
+        and the reference (1).
+    xi_start : (3,) array_like
+        Nominal follower state ``xi~_f`` at ``t_start``.
+    u_seq : (n, 2) array_like
+        Inputs ``u~_f = [v, omega]`` held over consecutive intervals of length ``delta``.
+    t_start : float
+        Time of ``xi_start`` (s); the reference (1) is taken from there.
+    xs : (n + 1, 3) ndarray, optional
+        The rollout :func:`rollout_zoh` of ``u_seq`` from ``xi_start``, if already computed.
+
+    Returns
+    -------
+    (2, n) ndarray
+        Per interval: row 0 the integral of the stage cost of (10), row 1 its ``||p||_Q^2``
+        part.
+
+    Notes
+    -----
+    Implements the running cost of (10) on the nominal error (8).
     """
     u = np.asarray(u_seq, dtype=float).reshape(-1, 2)
     if xs is None:
@@ -129,7 +157,29 @@ def stage_cost_exact(
 
 
 def cost_exact(sc: Scenario, xi_start: Any, u_seq: Any, t_start: float) -> float:
-    """Exact value of (10) for a ZOH input sequence from ``xi_start`` at ``t_start``."""
+    """Exact value of (10) for a ZOH input sequence from ``xi_start`` at ``t_start``.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario: horizon ``T``, ``delta``, ``N``, ``rho``, the weights ``P``, ``Q`` of (10)
+        and the reference (1).
+    xi_start : (3,) array_like
+        Nominal follower state ``xi~_f(t_start)``.
+    u_seq : (n, 2) array_like
+        Inputs held over consecutive intervals of length ``delta`` (``n = N`` for Problem 1).
+    t_start : float
+        Time of ``xi_start`` (s).
+
+    Returns
+    -------
+    float
+        ``int ||p~||_Q^2 + ||u~_rf||_P^2 + 1/2 ||p~(t_start + n delta)||^2``.
+
+    Notes
+    -----
+    Implements (10) exactly (closed-form flow of (7), Gauss-Legendre running cost).
+    """
     u = np.asarray(u_seq, dtype=float).reshape(-1, 2)
     st = stage_cost_exact(sc, xi_start, u, t_start)
     xs = rollout_zoh(xi_start, u, sc.horizon.delta, sc.robot.rho)
@@ -153,6 +203,27 @@ def cost_quadrature(
     sub-intervals of each piece, terminal weight ``1/2 ||p(t + T)||^2``), so that the
     cost of an input sequence that the OCP did not evaluate (the ZOH form of the
     candidate (31)) can be compared with its ``V = J*``.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario: horizon ``T``, ``delta``, ``N``, ``rho``, the weights ``P``, ``Q`` of (10)
+        and the reference (1).
+    xi_start : (3,) array_like
+        Nominal follower state ``xi~_f(t_start)``.
+    u_seq : (n, 2) array_like
+        Inputs held over consecutive intervals of length ``delta``.
+    t_start : float
+        Time of ``xi_start`` (s).
+    quadrature : {"simpson", "trapezoid"}, optional
+        The OCP's rule (``"simpson"`` by default).
+    substeps : int, optional
+        Sub-intervals per piece (2 by default), as the OCP's.
+
+    Returns
+    -------
+    float
+        The value of (10) under the OCP's transcription.
     """
     u = np.asarray(u_seq, dtype=float).reshape(-1, 2)
     xs = rollout_zoh(xi_start, u, sc.horizon.delta, sc.robot.rho)
@@ -200,6 +271,26 @@ def rollout_terminal(
     substeps: int = 32,
 ) -> TerminalRollout:
     """Integrate the nominal model (7) under the terminal controller (13) from ``xi_start``.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario: horizon ``T``, ``delta``, ``N``, ``rho``, the weights ``P``, ``Q`` of (10)
+        and the reference (1).
+    xi_start : (3,) array_like
+        Nominal follower state at ``t_start``.
+    t_start : float
+        Start time (s), the reference (1) is taken from there.
+    duration : float, optional
+        Integrated time (s); default one sampling period ``delta`` (the terminal piece of (31)).
+    substeps : int, optional
+        RK4 steps over ``duration`` (32 by default; raised to an even number >= 2 for
+        Simpson's rule on the RK4 grid).
+
+    Returns
+    -------
+    TerminalRollout
+        States, inputs of (13), errors and the stage cost over the interval.
 
     Notes
     -----

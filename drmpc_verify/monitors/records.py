@@ -158,6 +158,15 @@ class MonitorTrace:
         return "holds" if self.n_evaluated else "inconclusive"
 
     def summary(self) -> dict[str, Any]:
+        """The trace's verdict and worst case, without the series (JSON-safe).
+
+        Returns
+        -------
+        dict
+            ``verdict``, ``ever_failed``, ``first_failure_time``, ``worst_margin``, ``worst_time``,
+            ``n_evaluated``, ``n_failed``, ``kind``, ``reference`` (and ``hypothesis`` when one was
+            broken).
+        """
         extra = {"hypothesis": self.hypothesis} if self.hypothesis else {}
         return {
             **extra,
@@ -173,6 +182,14 @@ class MonitorTrace:
         }
 
     def to_dict(self) -> dict[str, Any]:
+        """The whole trace as a JSON-safe dictionary (inverse of :meth:`from_dict`).
+
+        Returns
+        -------
+        dict
+            The descriptive fields, the series ``t``, ``margin``, ``tol``, ``lhs``, ``rhs``
+            (non-finite numbers under the package's one JSON rule) and :meth:`summary`.
+        """
         return {
             "name": self.name,
             "reference": self.reference,
@@ -190,6 +207,17 @@ class MonitorTrace:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> MonitorTrace:
+        """Rebuild a trace from :meth:`to_dict`'s output (margins and verdict recomputed).
+
+        Parameters
+        ----------
+        d : mapping
+            A dictionary as written by :meth:`to_dict`.
+
+        Returns
+        -------
+        MonitorTrace
+        """
         return cls.build(
             name=d["name"],
             reference=d["reference"],
@@ -236,6 +264,7 @@ class MonitorReport:
 
     @property
     def names(self) -> list[str]:
+        """Names of the monitors, in the report's fixed order."""
         return list(self.traces)
 
     def failed(self, kinds: Sequence[str] | None = None) -> list[str]:
@@ -268,6 +297,14 @@ class MonitorReport:
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
+        """The report as a JSON-safe dictionary (schema ``drmpc_verify.monitors/1``).
+
+        Returns
+        -------
+        dict
+            ``schema``, ``settings``, :meth:`summary`, every trace's :meth:`MonitorTrace.to_dict` and
+            the auxiliary ``series`` as lists.
+        """
         return {
             "schema": "drmpc_verify.monitors/1",
             "settings": _json_safe(self.settings),
@@ -280,6 +317,12 @@ class MonitorReport:
         }
 
     def to_json(self) -> str:
+        """:meth:`to_dict` as JSON text (indent 1, no NaN literals, final newline).
+
+        Returns
+        -------
+        str
+        """
         return json.dumps(self.to_dict(), indent=1, allow_nan=False) + "\n"
 
     def save(self, path: str | Path) -> Path:
@@ -291,6 +334,17 @@ class MonitorReport:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> MonitorReport:
+        """Rebuild a report from :meth:`to_dict`'s output (as read by :func:`load_report`).
+
+        Parameters
+        ----------
+        d : mapping
+            A dictionary as written by :meth:`to_dict`; ``settings`` and ``series`` are optional.
+
+        Returns
+        -------
+        MonitorReport
+        """
         traces = {n: MonitorTrace.from_dict(t) for n, t in d["traces"].items()}
         series = {k: _ro([_unjf(x) for x in v]) for k, v in d.get("series", {}).items()}
         return cls(traces=traces, settings=dict(d.get("settings", {})), series=series)
@@ -302,13 +356,39 @@ def _json_safe(x: Any) -> Any:
 
 
 def report_path_for(result_path: str | Path) -> Path:
-    """Where a report is stored next to a saved simulation result: ``<result>.monitors.json``."""
+    """Where a report is stored next to a saved simulation result: ``<result>.monitors.json``.
+
+    Parameters
+    ----------
+    result_path : str or Path
+        Path of the saved :class:`drmpc_verify.sim.SimulationResult`.
+
+    Returns
+    -------
+    Path
+        ``result_path`` with ``.monitors.json`` appended to its name.
+    """
     p = Path(result_path)
     return p.with_name(p.name + ".monitors.json")
 
 
 def load_report(path: str | Path) -> MonitorReport:
-    """Read a report written by :meth:`MonitorReport.save`."""
+    """Read a report written by :meth:`MonitorReport.save`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The report's JSON file.
+
+    Returns
+    -------
+    MonitorReport
+
+    Raises
+    ------
+    ScenarioError
+        If the file cannot be read or is not JSON.
+    """
     from drmpc_verify.errors import ScenarioError
 
     p = Path(path)
