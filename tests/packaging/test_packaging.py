@@ -49,6 +49,7 @@ def test_wheel_contents(wheel):
         assert f"drmpc_verify/report/notebooks/{nb}.py" in names
     assert "drmpc_verify/py.typed" in names
     assert any(n.startswith("drmpc_verify/falsify/counterexamples/") for n in names)
+    assert "drmpc_verify/falsify/claims.toml" in names  # the claim registry's table
     assert not any(n.startswith(("tests/", "notebooks/", "benchmarks/")) for n in names)
     meta = next(n for n in names if n.endswith(".dist-info/METADATA"))
     text = zipfile.ZipFile(wheel).read(meta).decode()
