@@ -77,6 +77,155 @@ _THEOREM_KINDS = ("theorem",)
 _PROOF_KINDS = ("theorem", "proof", "repaired")
 
 
+def margins(
+    scenario: Scenario,
+    effect: str,
+    *,
+    seeds: int = 4,
+    steps: int = 8,
+    proofs: bool = False,
+    duration: float | None = None,
+    controller: str = "drmpc",
+    solver: str = "fast",
+    executor: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    hi: float | None = None,
+    max_size: float | None = None,
+    progress: Callable[[str], None] | None = None,
+    pool: Any = None,
+    ignore: Sequence[str] = (),
+) -> MarginResult:
+    """Largest size of ``effect`` for which the guarantees hold in every seed (module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The design; its other implementation effects stay as they are.
+    effect : {"noise", "delay", "quantization", "dob-rate"}
+    seeds : int
+        Runs per size (``implementation.seed = 0 .. seeds-1`` plus the scenario's seed).
+    steps : int
+        Search steps after the base run (expansion + bisection).
+    proofs : bool
+        Also require the monitors of kind ``proof`` and ``repaired``.
+    duration : float, optional
+        Simulated seconds per run (default: the scenario's).
+    hi, max_size : float, optional
+        First upper size tried (default: ``delta`` for delay and dob-rate, 0.2 mm for
+        noise, 1 mm/s for quantisation) and the largest size tried.
+    ignore : sequence of str
+        Monitor-name prefixes not required to hold (e.g. ``observer.``: the observer bounds
+        (15)/(32) are deterministic and break with any pose noise); recorded in the result.
+
+    Returns
+    -------
+    MarginResult
+    """
+    from drmpc_verify.campaign import TaskPool
+
+    if effect not in EFFECT_SIZES:
+        raise OptionError("--effect", effect, list(EFFECT_SIZES))
+    for nm, v, lo_ in (("--seeds", seeds, 1), ("--steps", steps, 1)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo_:
+            raise ScenarioError(nm, v, f"an integer >= {lo_}")
+    S = _Search(
+        scenario,
+        effect,
+        seeds=seeds,
+        proofs=proofs,
+        duration=duration,
+        controller=controller,
+        solver=solver,
+        ignore=ignore,
+        progress=progress,
+    )
+    mx = _max_size(effect, scenario) if max_size is None else float(max_size)
+    h0 = _DEFAULT_HI[effect] if hi is None else hi
+    if h0 is None:
+        h0 = scenario.horizon.delta
+    if not (math.isfinite(h0) and 0 < h0 <= mx):
+        raise ScenarioError("--hi", h0, f"a size in (0, max = {mx!r}]")
+    t0 = time.perf_counter()
+    own = pool is None
+    pool = pool or TaskPool(executor, workers=workers, scheduler=scheduler)
+    try:
+        b = _bracket(S, pool, h0, mx, steps)
+    finally:
+        if own:
+            pool.close()
+    return _margin_result(S, b, mx, executor, time.perf_counter() - t0)
+
+
+def sweep2(
+    scenario: Scenario,
+    effect1: str,
+    effect2: str,
+    sizes1: Sequence[float],
+    sizes2: Sequence[float],
+    *,
+    seeds: int = 2,
+    proofs: bool = False,
+    duration: float | None = None,
+    controller: str = "drmpc",
+    solver: str = "fast",
+    executor: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[str], None] | None = None,
+    ignore: Sequence[str] = (),
+) -> Sweep2Result:
+    """Evaluate the guarantees on the grid ``sizes1 x sizes2`` of two effects (all runs of a
+    grid in one batch); ``ignore`` as in :func:`margins`."""
+    from drmpc_verify.campaign import TaskPool
+
+    if effect1 == effect2:
+        raise ScenarioError("--effect2", effect2, f"an effect other than --effect {effect1!r}")
+    for e in (effect1, effect2):
+        if e not in EFFECT_SIZES:
+            raise OptionError("--effect", e, list(EFFECT_SIZES))
+    S = _Search(
+        scenario,
+        effect1,
+        seeds=seeds,
+        proofs=proofs,
+        duration=duration,
+        controller=controller,
+        solver=solver,
+        ignore=ignore,
+    )
+    t0 = time.perf_counter()
+    with TaskPool(executor, workers=workers, scheduler=scheduler) as pool:
+        grid = [[S.scenarios(a, effect2, b) for b in sizes2] for a in sizes1]
+        recs = S.run(
+            pool,
+            (sc for row in grid for cell in row for sc in cell),
+            tag={"effects": [effect1, effect2]},
+        )
+    failed = [
+        [
+            sorted({n for sc in cell for n in _failures(recs[sc.digest()], S.kinds, S.ignore)})
+            for cell in row
+        ]
+        for row in grid
+    ]
+    if progress is not None:
+        progress(f"sweep {effect1} x {effect2}: {len(recs)} distinct runs")
+    return Sweep2Result(
+        scenario=scenario.name,
+        effects=(effect1, effect2),
+        units=(EFFECT_SIZES[effect1][0], EFFECT_SIZES[effect2][0]),
+        sizes1=[float(x) for x in sizes1],
+        sizes2=[float(x) for x in sizes2],
+        holds=[[not names for names in row] for row in failed],
+        failed=failed,
+        seeds=S.seeds,
+        duration=S.duration,
+        kinds=S.kinds,
+        wall_s=time.perf_counter() - t0,
+    )
+
+
 def _heading_ratio(sc: Scenario) -> float:
     s = sc.implementation.noise.std
     if s[0] > 0:
@@ -373,86 +522,6 @@ def _binding(step: MarginStep, per_seed: list) -> tuple[dict[str, Any], Scenario
     return info, sc
 
 
-def margins(
-    scenario: Scenario,
-    effect: str,
-    *,
-    seeds: int = 4,
-    steps: int = 8,
-    proofs: bool = False,
-    duration: float | None = None,
-    controller: str = "drmpc",
-    solver: str = "fast",
-    executor: str = "local",
-    workers: int | None = None,
-    scheduler: str | None = None,
-    hi: float | None = None,
-    max_size: float | None = None,
-    progress: Callable[[str], None] | None = None,
-    pool: Any = None,
-    ignore: Sequence[str] = (),
-) -> MarginResult:
-    """Largest size of ``effect`` for which the guarantees hold in every seed (module docstring).
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The design; its other implementation effects stay as they are.
-    effect : {"noise", "delay", "quantization", "dob-rate"}
-    seeds : int
-        Runs per size (``implementation.seed = 0 .. seeds-1`` plus the scenario's seed).
-    steps : int
-        Search steps after the base run (expansion + bisection).
-    proofs : bool
-        Also require the monitors of kind ``proof`` and ``repaired``.
-    duration : float, optional
-        Simulated seconds per run (default: the scenario's).
-    hi, max_size : float, optional
-        First upper size tried (default: ``delta`` for delay and dob-rate, 0.2 mm for
-        noise, 1 mm/s for quantisation) and the largest size tried.
-    ignore : sequence of str
-        Monitor-name prefixes not required to hold (e.g. ``observer.``: the observer bounds
-        (15)/(32) are deterministic and break with any pose noise); recorded in the result.
-
-    Returns
-    -------
-    MarginResult
-    """
-    from drmpc_verify.campaign import TaskPool
-
-    if effect not in EFFECT_SIZES:
-        raise OptionError("--effect", effect, list(EFFECT_SIZES))
-    for nm, v, lo_ in (("--seeds", seeds, 1), ("--steps", steps, 1)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo_:
-            raise ScenarioError(nm, v, f"an integer >= {lo_}")
-    S = _Search(
-        scenario,
-        effect,
-        seeds=seeds,
-        proofs=proofs,
-        duration=duration,
-        controller=controller,
-        solver=solver,
-        ignore=ignore,
-        progress=progress,
-    )
-    mx = _max_size(effect, scenario) if max_size is None else float(max_size)
-    h0 = _DEFAULT_HI[effect] if hi is None else hi
-    if h0 is None:
-        h0 = scenario.horizon.delta
-    if not (math.isfinite(h0) and 0 < h0 <= mx):
-        raise ScenarioError("--hi", h0, f"a size in (0, max = {mx!r}]")
-    t0 = time.perf_counter()
-    own = pool is None
-    pool = pool or TaskPool(executor, workers=workers, scheduler=scheduler)
-    try:
-        b = _bracket(S, pool, h0, mx, steps)
-    finally:
-        if own:
-            pool.close()
-    return _margin_result(S, b, mx, executor, time.perf_counter() - t0)
-
-
 def _margin_result(
     S: _Search, b: _Bracket, mx: float, executor: str, wall_s: float
 ) -> MarginResult:
@@ -677,72 +746,3 @@ def _edges(c: Any) -> Any:
         return np.array([c[0] - 0.5, c[0] + 0.5]) if c[0] else np.array([-0.5, 0.5])
     mid = 0.5 * (c[1:] + c[:-1])
     return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
-
-
-def sweep2(
-    scenario: Scenario,
-    effect1: str,
-    effect2: str,
-    sizes1: Sequence[float],
-    sizes2: Sequence[float],
-    *,
-    seeds: int = 2,
-    proofs: bool = False,
-    duration: float | None = None,
-    controller: str = "drmpc",
-    solver: str = "fast",
-    executor: str = "local",
-    workers: int | None = None,
-    scheduler: str | None = None,
-    progress: Callable[[str], None] | None = None,
-    ignore: Sequence[str] = (),
-) -> Sweep2Result:
-    """Evaluate the guarantees on the grid ``sizes1 x sizes2`` of two effects (all runs of a
-    grid in one batch); ``ignore`` as in :func:`margins`."""
-    from drmpc_verify.campaign import TaskPool
-
-    if effect1 == effect2:
-        raise ScenarioError("--effect2", effect2, f"an effect other than --effect {effect1!r}")
-    for e in (effect1, effect2):
-        if e not in EFFECT_SIZES:
-            raise OptionError("--effect", e, list(EFFECT_SIZES))
-    S = _Search(
-        scenario,
-        effect1,
-        seeds=seeds,
-        proofs=proofs,
-        duration=duration,
-        controller=controller,
-        solver=solver,
-        ignore=ignore,
-    )
-    t0 = time.perf_counter()
-    with TaskPool(executor, workers=workers, scheduler=scheduler) as pool:
-        grid = [[S.scenarios(a, effect2, b) for b in sizes2] for a in sizes1]
-        recs = S.run(
-            pool,
-            (sc for row in grid for cell in row for sc in cell),
-            tag={"effects": [effect1, effect2]},
-        )
-    failed = [
-        [
-            sorted({n for sc in cell for n in _failures(recs[sc.digest()], S.kinds, S.ignore)})
-            for cell in row
-        ]
-        for row in grid
-    ]
-    if progress is not None:
-        progress(f"sweep {effect1} x {effect2}: {len(recs)} distinct runs")
-    return Sweep2Result(
-        scenario=scenario.name,
-        effects=(effect1, effect2),
-        units=(EFFECT_SIZES[effect1][0], EFFECT_SIZES[effect2][0]),
-        sizes1=[float(x) for x in sizes1],
-        sizes2=[float(x) for x in sizes2],
-        holds=[[not names for names in row] for row in failed],
-        failed=failed,
-        seeds=S.seeds,
-        duration=S.duration,
-        kinds=S.kinds,
-        wall_s=time.perf_counter() - t0,
-    )

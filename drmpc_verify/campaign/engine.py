@@ -52,6 +52,84 @@ __all__ += _tasks.__all__
 __all__ += _executors.__all__
 
 
+def run_campaign(
+    campaign: Campaign,
+    directory: str | Path,
+    *,
+    executor: str = "local",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    retry_failed: bool = False,
+    progress: bool = True,
+    stream: Any = None,
+    force: bool = False,
+) -> CampaignRun:
+    """Run every task of ``campaign`` that has no record in ``directory`` yet, then write outputs.
+
+    Parameters
+    ----------
+    executor : {"local", "dask", "inline"}
+        ``local``: a spawn-context process pool of ``workers`` processes (default: the
+        usable cores); ``dask``: dask.distributed at ``scheduler``, else a LocalCluster of
+        ``workers`` processes with one thread each; ``inline``: in this process (debugging).
+    retry_failed : bool
+        Also re-run the tasks whose record says ``failed``.
+    force : bool
+        Use a directory that holds a different campaign (another name or base scenario):
+        its task records are removed and its outputs replaced.  Without it, such a
+        directory is refused (:class:`ScenarioError`) before anything is written.
+
+    Corrupt task records (empty, truncated, not JSON, another schema) are reported on
+    ``stream`` (default stderr) and in :attr:`CampaignRun.corrupt`, and re-run.
+
+    Returns
+    -------
+    CampaignRun
+        The counts of this invocation and :class:`CampaignResults` read back from disk.
+
+    Notes
+    -----
+    Each record is written atomically to ``directory/tasks/<id>.json`` as its task
+    finishes, so an interrupted campaign loses only the tasks in flight, and running it
+    again on the same directory runs only what is missing.
+    """
+    _check_run_options(executor, scheduler, workers)
+    tasks = campaign.tasks()
+    d = Path(directory)
+    if d.exists() and not d.is_dir():
+        raise ScenarioError("-o", str(d), "a directory (a file of that name exists)")
+    replace = _check_same_campaign(campaign, d, force)  # before anything is written
+    t_start = time.monotonic()
+    client = _connect_and_create(d, scheduler)
+    with _DirLock(d), contextlib.ExitStack() as stack:
+        if client is not None:
+            stack.callback(client.close)
+        tdir = _prepare_directory(campaign, tasks, d, force=force, replace=replace)
+        existing, corrupt = _existing_records(tasks, tdir, retry_failed)
+        if corrupt:
+            _warn_corrupt(campaign, d, corrupt, stream)
+        todo = _todo(campaign, tasks, existing)
+        rec = _Recorder(tdir, _Progress(campaign.name, len(tasks), len(existing), progress, stream))
+        try:
+            if todo:
+                _dispatch(executor, todo, workers or default_workers(), client, rec)
+        finally:
+            rec.progress.close()
+        results = load_campaign(d)
+        write_outputs(results)
+    return CampaignRun(
+        directory=d,
+        total=len(tasks),
+        reused=len(existing),
+        ran=rec.ran,
+        failed=rec.failed,
+        failing_monitor=rec.fails,
+        corrupt=tuple(tid for tid, _ in corrupt),
+        wall_s=time.monotonic() - t_start,
+        results=results,
+    )
+
+
 class _Progress:
     """``done / total, failures, ETA`` through :class:`drmpc_verify.progress.Progress`: one
     rewritten line on a terminal, else a line every few seconds."""
@@ -167,84 +245,6 @@ def _check_same_campaign(c: Campaign, d: Path, force: bool) -> bool:
         str(d),
         f"a directory of campaign {c.name!r} or a new one (it holds {what}; "
         "choose another -o, or --force to replace it)",
-    )
-
-
-def run_campaign(
-    campaign: Campaign,
-    directory: str | Path,
-    *,
-    executor: str = "local",
-    workers: int | None = None,
-    scheduler: str | None = None,
-    retry_failed: bool = False,
-    progress: bool = True,
-    stream: Any = None,
-    force: bool = False,
-) -> CampaignRun:
-    """Run every task of ``campaign`` that has no record in ``directory`` yet, then write outputs.
-
-    Parameters
-    ----------
-    executor : {"local", "dask", "inline"}
-        ``local``: a spawn-context process pool of ``workers`` processes (default: the
-        usable cores); ``dask``: dask.distributed at ``scheduler``, else a LocalCluster of
-        ``workers`` processes with one thread each; ``inline``: in this process (debugging).
-    retry_failed : bool
-        Also re-run the tasks whose record says ``failed``.
-    force : bool
-        Use a directory that holds a different campaign (another name or base scenario):
-        its task records are removed and its outputs replaced.  Without it, such a
-        directory is refused (:class:`ScenarioError`) before anything is written.
-
-    Corrupt task records (empty, truncated, not JSON, another schema) are reported on
-    ``stream`` (default stderr) and in :attr:`CampaignRun.corrupt`, and re-run.
-
-    Returns
-    -------
-    CampaignRun
-        The counts of this invocation and :class:`CampaignResults` read back from disk.
-
-    Notes
-    -----
-    Each record is written atomically to ``directory/tasks/<id>.json`` as its task
-    finishes, so an interrupted campaign loses only the tasks in flight, and running it
-    again on the same directory runs only what is missing.
-    """
-    _check_run_options(executor, scheduler, workers)
-    tasks = campaign.tasks()
-    d = Path(directory)
-    if d.exists() and not d.is_dir():
-        raise ScenarioError("-o", str(d), "a directory (a file of that name exists)")
-    replace = _check_same_campaign(campaign, d, force)  # before anything is written
-    t_start = time.monotonic()
-    client = _connect_and_create(d, scheduler)
-    with _DirLock(d), contextlib.ExitStack() as stack:
-        if client is not None:
-            stack.callback(client.close)
-        tdir = _prepare_directory(campaign, tasks, d, force=force, replace=replace)
-        existing, corrupt = _existing_records(tasks, tdir, retry_failed)
-        if corrupt:
-            _warn_corrupt(campaign, d, corrupt, stream)
-        todo = _todo(campaign, tasks, existing)
-        rec = _Recorder(tdir, _Progress(campaign.name, len(tasks), len(existing), progress, stream))
-        try:
-            if todo:
-                _dispatch(executor, todo, workers or default_workers(), client, rec)
-        finally:
-            rec.progress.close()
-        results = load_campaign(d)
-        write_outputs(results)
-    return CampaignRun(
-        directory=d,
-        total=len(tasks),
-        reused=len(existing),
-        ran=rec.ran,
-        failed=rec.failed,
-        failing_monitor=rec.fails,
-        corrupt=tuple(tid for tid, _ in corrupt),
-        wall_s=time.monotonic() - t_start,
-        results=results,
     )
 
 
