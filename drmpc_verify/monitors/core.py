@@ -303,13 +303,8 @@ def _settings(ctx: MonitorContext) -> dict[str, Any]:
     """The constants, readings and tolerances the report was computed with."""
     sc = ctx.sc
     return {
-        "varrho": ctx.varrho,
-        "eps": ctx.eps,
-        "r": ctx.r,
-        "q_reading": ctx.q_reading,
-        "q2": ctx.q2,
-        "tightening": sc.reading.tightening,
-        "lambda_r": sc.reading.lambda_r,
+        **{name: getattr(ctx, name) for name in ("varrho", "eps", "r", "q_reading", "q2")},
+        **{name: getattr(sc.reading, name) for name in ("tightening", "lambda_r")},
         **{f.name: getattr(ctx.tol, f.name) for f in dataclasses.fields(ctx.tol)},
         "substeps": ctx.substeps,
         "scenario": sc.name,

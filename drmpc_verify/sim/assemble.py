@@ -5,6 +5,7 @@ implementation effects (:mod:`.effects`).
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -15,90 +16,55 @@ from drmpc_verify.paper.terminal import tightened_index
 from drmpc_verify.sim.result import SCHEMA, SimulationResult, _ro
 
 if TYPE_CHECKING:
-    from drmpc_verify.scenario import Scenario
+    from drmpc_verify.sim.steps import Loop
 
-__all__: list[str] = []
+__all__ = ["assemble"]
 
 
-# Long by design: the SimulationResult record, filled field by field from the loop's arrays.
-def _assemble(
-    sc: Scenario,
-    records: dict[str, np.ndarray],
+def assemble(
+    loop: Loop,
+    rec: dict[str, np.ndarray],
     *,
-    K: int,
     Kd: int,
     termination: str,
-    sig: Any,
-    constants: Any,
-    ocp: Any,
-    controller: str,
-    solver: str,
     plant_desc: dict[str, Any],
     compensation: str,
-    duration: float,
-    timings: tuple[float, float, float],
+    build_time: float,
+    t_loop0: float,
     implementation: dict[str, Any] | None = None,
     implementation_arrays: dict[str, np.ndarray] | None = None,
 ) -> SimulationResult:
-    """The :class:`SimulationResult` of the first ``Kd`` steps of the preallocated ``records``."""
-    r = records
-    t, xi_f, dhat, u_star, u_app = r["t"], r["xi_f"], r["dhat"], r["u_star"], r["u_app"]
-    status, method, success, iters, stime, cand = (
-        r["status"],
-        r["method"],
-        r["success"],
-        r["iters"],
-        r["stime"],
-        r["cand"],
-    )
+    """The :class:`SimulationResult` of the first ``Kd`` steps of the preallocated ``rec``
+    (:func:`drmpc_verify.sim.steps.new_records`), the loop having started at ``t_loop0``
+    (``time.perf_counter``) after ``build_time`` s of set-up."""
+    t_end = time.perf_counter()
+    timings = (build_time, t_end - t_loop0, t_end - loop.t_wall0)
+    sc, constants = loop.scenario, loop.constants
     a, rho = sc.robot.a, sc.robot.rho
-    pose_r0 = np.array(sc.reference.pose0, dtype=float)
-    vr, wr = sc.reference.vr, sc.reference.wr
-    build_time, loop_time, wall_time = timings
-    dur = duration
-    tt = t[: Kd + 1]
-    xr = model.reference_pose(tt, pose_r0, vr, wr).reshape(-1, 3)
-    xf = xi_f[: Kd + 1]
+    tt = rec["t"][: Kd + 1]
+    xr = model.reference_pose(
+        tt, np.array(sc.reference.pose0, dtype=float), sc.reference.vr, sc.reference.wr
+    ).reshape(-1, 3)
+    xf = rec["xi_f"][: Kd + 1]
     p, th = model.tracking_error(xf, xr, "body")
-    dd = np.asarray(sig.value(tt), dtype=float).reshape(-1)
-    dh = dhat[: Kd + 1]
-    ust, uap = u_star[:Kd], u_app[:Kd]
-    meta = {
-        "schema": SCHEMA,
-        "scenario": sc.to_dict(),
-        "scenario_digest": sc.digest(),
-        "reading": sc.reading.to_dict(),
-        "constants": constants.to_dict(),
-        "controller": controller,
-        "solver": solver,
-        "ocp": ocp.describe(),
-        "plant": plant_desc,
-        "signal": sig.to_dict() if hasattr(sig, "to_dict") else {"kind": type(sig).__name__},
-        "compensation": compensation,
-        "duration": dur,
-        "steps_planned": K,
-        "steps_done": Kd,
-        "termination": termination,
-        "build_time_s": build_time,
-        "loop_time_s": loop_time,
-        "wall_time_s": wall_time,
-        "versions": {
-            "drmpc_verify": __version__,
-            "casadi": _casadi_version(),
-            "numpy": np.__version__,
-        },
-    }
+    dd = np.asarray(loop.sig.value(tt), dtype=float).reshape(-1)
+    dh = rec["dhat"][: Kd + 1]
+    ust, uap = rec["u_star"][:Kd], rec["u_app"][:Kd]
+    meta = _metadata(loop, Kd, termination, plant_desc, compensation, timings)
     if implementation is not None:
         meta["implementation"] = implementation
-    if Kd < K and not success[Kd] and not cand[Kd]:
+    if Kd < loop.K and not rec["success"][Kd] and not rec["cand"][Kd]:
         meta["failed_solve"] = {
             "step": Kd,
-            "t": float(t[Kd]),
-            "status": str(status[Kd]),
-            "iterations": int(iters[Kd]),
-            "solve_time": float(stime[Kd]),
+            "t": float(rec["t"][Kd]),
+            "status": str(rec["status"][Kd]),
+            "iterations": int(rec["iters"][Kd]),
+            "solve_time": float(rec["stime"][Kd]),
         }
-
+    steps = {name: _ro(rec[key][:Kd]) for name, key in _PER_STEP.items()}
+    steps.update(
+        {name: _ro(rec[key][:Kd], dtype=dt) for name, (key, dt) in _PER_STEP_TYPED.items()}
+    )
     return SimulationResult(
         t=_ro(tt),
         xi_f=_ro(xf),
@@ -115,23 +81,70 @@ def _assemble(
         tightened_index_u_star=_ro(
             tightened_index(ust, a, rho, constants.varrho, constants.tightening)
         ),
-        V=_ro(r["V"][:Kd]),
-        J_plan=_ro(r["J_plan"][:Kd]),
-        solver_status=_ro(status[:Kd].astype(str), dtype=str),
-        method=_ro(method[:Kd].astype(str), dtype=str),
-        solver_success=_ro(success[:Kd], dtype=bool),
-        iterations=_ro(iters[:Kd], dtype=int),
-        solve_time=_ro(stime[:Kd]),
-        candidate_applied=_ro(cand[:Kd], dtype=bool),
-        int_abs_e_dv=_ro(r["int_e"][:Kd]),
-        int_abs_residual_dv=_ro(r["int_res"][:Kd]),
-        max_abs_e_dv=_ro(r["max_e"][:Kd]),
-        p_fe=_ro(r["p_fe"][:Kd]),
-        pred_xi=_ro(r["pred_xi"][:Kd]),
-        pred_u=_ro(r["pred_u"][:Kd]),
         metadata=meta,
         implementation={k: _ro(v) for k, v in (implementation_arrays or {}).items()},
+        **steps,
     )
+
+
+#: fields of the result that are the first ``Kd`` rows of a record: field -> record
+_PER_STEP = {
+    "V": "V",
+    "J_plan": "J_plan",
+    "solve_time": "stime",
+    "int_abs_e_dv": "int_e",
+    "int_abs_residual_dv": "int_res",
+    "max_abs_e_dv": "max_e",
+    "p_fe": "p_fe",
+    "pred_xi": "pred_xi",
+    "pred_u": "pred_u",
+}
+#: the same for records held as objects or of another type: field -> (record, dtype)
+_PER_STEP_TYPED: dict[str, tuple[str, Any]] = {
+    "solver_status": ("status", str),
+    "method": ("method", str),
+    "solver_success": ("success", bool),
+    "iterations": ("iters", int),
+    "candidate_applied": ("cand", bool),
+}
+
+
+def _metadata(
+    loop: Loop,
+    Kd: int,
+    termination: str,
+    plant_desc: dict[str, Any],
+    compensation: str,
+    timings: tuple[float, float, float],
+) -> dict[str, Any]:
+    """The result's metadata: the scenario, what was run with what, how it ended, timings."""
+    sc, sig = loop.scenario, loop.sig
+    build_time, loop_time, wall_time = timings
+    return {
+        "schema": SCHEMA,
+        "scenario": sc.to_dict(),
+        "scenario_digest": sc.digest(),
+        "reading": sc.reading.to_dict(),
+        "constants": loop.constants.to_dict(),
+        "controller": loop.controller,
+        "solver": loop.solver,
+        "ocp": loop.ocp.describe(),
+        "plant": plant_desc,
+        "signal": sig.to_dict() if hasattr(sig, "to_dict") else {"kind": type(sig).__name__},
+        "compensation": compensation,
+        "duration": loop.duration,
+        "steps_planned": loop.K,
+        "steps_done": Kd,
+        "termination": termination,
+        "build_time_s": build_time,
+        "loop_time_s": loop_time,
+        "wall_time_s": wall_time,
+        "versions": {
+            "drmpc_verify": __version__,
+            "casadi": _casadi_version(),
+            "numpy": np.__version__,
+        },
+    }
 
 
 _COMP_TEXT = {

@@ -34,8 +34,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from drmpc_verify.errors import OptionError, ScenarioError
-from drmpc_verify.sim.assemble import _COMP_TEXT, _assemble
+from drmpc_verify.sim.assemble import _COMP_TEXT, assemble
+from drmpc_verify.sim.plant import build_plant
 from drmpc_verify.sim.result import SimulationResult
+from drmpc_verify.sim.steps import (
+    Buffered,
+    Loop,
+    new_records,
+    record_interval,
+    simpson_weights,
+    solve_step,
+    stopped,
+)
 
 if TYPE_CHECKING:
     from drmpc_verify.paper.disturbances import Signal
@@ -78,9 +88,6 @@ def steps_for(scenario: Scenario, duration: float | None) -> tuple[float, int]:
     return dur, K
 
 
-# Long by design: Algorithm 1 is one loop over the sampling instants writing into
-# preallocated arrays shared zero-copy with the compiled plant; setup checks and the
-# assembly of the result (_assemble) are apart.
 def simulate(
     scenario: Scenario,
     *,
@@ -124,9 +131,45 @@ def simulate(
     -------
     SimulationResult
     """
+    loop = _prepare(
+        scenario,
+        controller=controller,
+        duration=duration,
+        solver=solver,
+        varrho=varrho,
+        eps=eps,
+        progress=progress,
+        signal=signal,
+        plant_substeps=plant_substeps,
+        ocp_options=ocp_options,
+    )
+    if scenario.implementation.active:  # implementation effects: a loop of its own
+        from drmpc_verify.sim.effects import simulate_effects
+
+        return simulate_effects(loop)
+    return _paper_loop(loop)
+
+
+def _prepare(
+    scenario: Scenario,
+    *,
+    controller: str,
+    duration: float | None,
+    solver: str,
+    varrho: float | None,
+    eps: float | None,
+    progress: Callable[[int, int], None] | None,
+    signal: Signal | None,
+    plant_substeps: int | None,
+    ocp_options: dict[str, Any] | None,
+) -> Loop:
+    """Validate :func:`simulate`'s arguments and build the OCP (Algorithm 1, off-line stage)."""
     from drmpc_verify.certify.constants import problem1_constants
+    from drmpc_verify.limits import LongRunWarning, long_run_message, run_budget
     from drmpc_verify.mpc import SOLVERS, build_ocp
+    from drmpc_verify.mpc.compile import compile_policy
     from drmpc_verify.mpc.controllers import controller as lookup_controller
+    from drmpc_verify.paper.disturbances import signal_from_scenario
 
     ctl = lookup_controller(controller)
     if solver not in SOLVERS:
@@ -140,115 +183,65 @@ def simulate(
     ):
         raise OptionError("plant_substeps", plant_substeps, "an integer >= 1")
     dur, K = steps_for(scenario, duration)
-    from drmpc_verify.limits import LongRunWarning, long_run_message, run_budget
-
     msg = long_run_message(run_budget(K, scenario.horizon.N))
     if msg is not None:
-        warnings.warn(msg, LongRunWarning, stacklevel=2)
+        warnings.warn(msg, LongRunWarning, stacklevel=3)
     t_wall0 = time.perf_counter()
-    from drmpc_verify.paper.disturbances import signal_from_scenario
-    from drmpc_verify.sim.plant import build_plant
-
     sig = signal if signal is not None else signal_from_scenario(scenario)
     constants = problem1_constants(scenario, varrho=varrho, eps=eps)
     # short runs do not pay for the C compiler: compiled code only if already cached
-    from drmpc_verify.mpc.compile import compile_policy
-
-    comp = compile_policy(K)
-    ocp_kw = {"compile": comp, **(ocp_options or {})}
+    ocp_kw = {"compile": compile_policy(K), **(ocp_options or {})}
     ocp = build_ocp(scenario, constants, solver=solver, controller=controller, **ocp_kw)
-    if scenario.implementation.active:  # implementation effects: a loop of its own
-        if ctl.compensates and scenario.reading.compensation != "held":
-            raise ScenarioError(
-                "reading.compensation",
-                scenario.reading.compensation,
-                "'held' when [implementation] effects are on (the robot holds (30) between "
-                "commands)",
-                "(30), Sec. VI-B",
-            )
-        from drmpc_verify.sim.effects import simulate_effects
-
-        return simulate_effects(
-            scenario,
-            ocp=ocp,
-            sig=sig,
-            constants=constants,
-            controller=controller,
-            solver=solver,
-            duration=dur,
-            K=K,
-            substeps=plant_substeps,
-            progress=progress,
-            t_wall0=t_wall0,
+    if (
+        scenario.implementation.active
+        and ctl.compensates
+        and scenario.reading.compensation != "held"
+    ):
+        raise ScenarioError(
+            "reading.compensation",
+            scenario.reading.compensation,
+            "'held' when [implementation] effects are on (the robot holds (30) between commands)",
+            "(30), Sec. VI-B",
         )
-    comp_mode = scenario.reading.compensation if ctl.compensates else "held"
-    plant = build_plant(
-        scenario, substeps=plant_substeps, compensation=comp_mode, compile=ocp_kw["compile"]
+    return Loop(
+        scenario=scenario,
+        ocp=ocp,
+        sig=sig,
+        constants=constants,
+        controller=controller,
+        compensates=ctl.compensates,
+        solver=solver,
+        duration=dur,
+        K=K,
+        substeps=plant_substeps,
+        compile=ocp_kw["compile"],
+        progress=progress,
+        t_wall0=t_wall0,
     )
-    build_time = time.perf_counter() - t_wall0
 
-    sc = scenario
-    delta, N = sc.horizon.delta, sc.horizon.N
 
-    # preallocated records
-    t = np.arange(K + 1) * delta
-    xi_f = np.full((K + 1, 3), np.nan)
-    dhat = np.full(K + 1, np.nan)
-    u_star = np.full((K, 2), np.nan)
-    u_app = np.full((K, 2), np.nan)
-    V = np.full(K, np.nan)
-    J_plan = np.full(K, np.nan)
-    status = np.empty(K, dtype=object)
-    method = np.empty(K, dtype=object)
-    success = np.zeros(K, dtype=bool)
-    iters = np.zeros(K, dtype=int)
-    stime = np.zeros(K)
-    cand = np.zeros(K, dtype=bool)
-    int_e = np.full(K, np.nan)
-    int_res = np.full(K, np.nan)
-    max_e = np.full(K, np.nan)
-    p_fe = np.full((K, 2), np.nan)
-    pred_xi = np.full((K, N + 1, 3), np.nan)
-    pred_u = np.full((K, N, 2), np.nan)
-
+def _paper_loop(loop: Loop) -> SimulationResult:
+    """Algorithm 1's on-line stage at every ``t_k`` (module docstring), the plant and the
+    observer integrated together over each interval (:mod:`.plant`)."""
+    sc, ocp, sig, K = loop.scenario, loop.ocp, loop.sig, loop.K
+    comp_mode = sc.reading.compensation if loop.compensates else "held"
+    plant = build_plant(sc, substeps=loop.substeps, compensation=comp_mode, compile=loop.compile)
+    build_time = time.perf_counter() - loop.t_wall0
+    rec = new_records(K, sc.horizon.N, sc.horizon.delta)
+    t, dhat = rec["t"], rec["dhat"]
     X = np.zeros(plant.n)
     X[:3] = sc.follower.pose0
-    X[3 : 3 + plant.nz] = plant.init_z(X[:3])
+    X[3 : 3 + plant.nz] = plant.init_z(X[:3])  # Algorithm 1, step 1: z(t0) = -q(xi_f(t0))
     X[-1] = 0.0
-    # low-overhead plant calls (CasADi buffer interface)
-    pbuf, peval = plant.step.buffer()
-    Xin = np.zeros(plant.n)
-    uin = np.zeros(2)
-    din = np.zeros(2 * plant.substeps + 1)
-    Xout = np.zeros(plant.n)
-    emax_out = np.zeros(1)
-    dhat_out = np.zeros(1)
-    pbuf.set_arg(0, Xin.data)
-    pbuf.set_arg(1, uin.data)
-    pbuf.set_arg(2, din.data)
-    cin = np.zeros(2 * plant.substeps + 1)
-    if comp_mode == "predictive":
-        pbuf.set_arg(3, cin.data)
-        from drmpc_verify.paper.observers import design_observer
-
-        Wm = np.asarray(design_observer(sc.observer).W, dtype=float)
-        Cm = np.asarray(sc.observer.C, dtype=float)
-        s_stage = plant.sample_times(0.0)
-        # C e^{W s} at the RK4 stage times (W skew: e^{Ws} is exact by scipy's expm to ~1e-16)
-        from scipy.linalg import expm
-
-        CeW = np.array([Cm @ expm(Wm * float(si)) for si in s_stage])
-    pbuf.set_res(0, Xout.data)
-    pbuf.set_res(1, emax_out.data)
-    pbuf.set_res(2, dhat_out.data)
-
+    step = Buffered(plant.step)  # low-overhead plant calls
+    Xin, uin, din = step.args[:3]
+    Xout, emax_out, dhat_out = step.res
+    CeW = _prediction_rows(sc, plant) if comp_mode == "predictive" else None
     # composite Simpson weights on the 2M+1 RK4 stage times (spacing h/2)
-    hh = delta / (2 * plant.substeps)
-    simpson_w = np.full(2 * plant.substeps + 1, 2.0)
-    simpson_w[1::2] = 4.0
-    simpson_w[0] = simpson_w[-1] = 1.0
-    simpson_w *= hh / 3.0
-    xi_f[0] = X[:3]
+    simpson_w = simpson_weights(2 * plant.substeps + 1) * (
+        sc.horizon.delta / (2 * plant.substeps) / 3.0
+    )
+    rec["xi_f"][0] = X[:3]
     dhat[0] = float(plant.dhat_fun(X))
     plan = None
     termination = "completed"
@@ -256,99 +249,58 @@ def simulate(
     t_loop0 = time.perf_counter()
     for k in range(K):
         tk = t[k]
-        xi = X[:3].copy()
-        sol = ocp.solve(xi, tk, warm=plan)
-        status[k] = sol.status
-        method[k] = sol.method
-        success[k] = sol.success
-        iters[k] = sol.iterations
-        stime[k] = sol.solve_time
-        if sol.success:
-            plan = sol
-            V[k] = sol.J
-        elif plan is None:
-            termination = (
-                f"stopped at t = {tk:g} s (step {k}): the OCP has no solution "
-                f"({sol.status}) and there is no previous optimum for the candidate (31)"
-            )
+        plan, why = solve_step(ocp, rec, k, X[:3].copy(), tk, plan)
+        if plan is None:
+            termination = why
             break
-        else:
-            plan = ocp.candidate_solution(plan, xi, tk, status=sol.status)
-            cand[k] = True
-            method[k] = "candidate(31)"
         us = np.array(plan.u[0], dtype=float)
         ua = us.copy()
-        if ctl.compensates:
-            ua[0] -= dhat[k]
-        if comp_mode == "predictive":
-            cin[:] = CeW @ np.asarray(plant.dhat_vec_fun(X), dtype=float).reshape(-1)
-        u_star[k] = us
-        u_app[k] = ua
-        J_plan[k] = plan.J
-        pred_xi[k] = plan.xi
-        pred_u[k] = plan.u
+        if loop.compensates:
+            ua[0] -= dhat[k]  # (30)
+        rec["u_app"][k] = ua
+        if CeW is not None:
+            step.args[3][:] = CeW @ np.asarray(plant.dhat_vec_fun(X), dtype=float).reshape(-1)
         # plant + observer over [t_k, t_{k+1})
         Xin[:] = X
         Xin[-1] = 0.0
         uin[:] = ua if comp_mode == "held" else us
         din[:] = np.asarray(sig.value(plant.sample_times(tk)), dtype=float)
-        peval()
-        if pbuf.ret() != 0 or not np.all(np.isfinite(Xout)):
-            termination = f"stopped at t = {tk:g} s (step {k}): the plant integration failed"
+        if not step():
+            termination = stopped(tk, k, "the plant integration failed")
             break
         X = Xout.copy()
-        int_e[k] = X[-1]
         # what the compensation leaves in (3): d_v(tau) - comp(tau); held: comp = dhat_v(t_k)
         # (or 0 without (30)); continuous: dhat_v(tau), i.e. int |e_dv|; predictive: the samples
         if comp_mode == "continuous":
-            int_res[k] = int_e[k]
-        elif comp_mode == "predictive":
-            int_res[k] = float(simpson_w @ np.abs(din - cin))
+            res = float(X[-1])
         else:
-            held = dhat[k] if ctl.compensates else 0.0
-            int_res[k] = float(simpson_w @ np.abs(din - held))
-        max_e[k] = emax_out[0]
-        xi_f[k + 1] = X[:3]
+            comp = step.args[3] if CeW is not None else (dhat[k] if loop.compensates else 0.0)
+            res = float(simpson_w @ np.abs(din - comp))
+        record_interval(rec, k, X, plan, int_e=X[-1], int_res=res, max_e=emax_out[0])
+        rec["xi_f"][k + 1] = X[:3]
         dhat[k + 1] = dhat_out[0]
-        p_fe[k] = X[:2] - plan.xi[1, :2]
         k_done = k + 1
-        if progress is not None:
-            progress(k + 1, K)
-    t_end = time.perf_counter()
-    records = {
-        "t": t,
-        "xi_f": xi_f,
-        "dhat": dhat,
-        "u_star": u_star,
-        "u_app": u_app,
-        "V": V,
-        "J_plan": J_plan,
-        "status": status,
-        "method": method,
-        "success": success,
-        "iters": iters,
-        "stime": stime,
-        "cand": cand,
-        "int_e": int_e,
-        "int_res": int_res,
-        "max_e": max_e,
-        "p_fe": p_fe,
-        "pred_xi": pred_xi,
-        "pred_u": pred_u,
-    }
-    return _assemble(
-        sc,
-        records,
-        K=K,
+        if loop.progress is not None:
+            loop.progress(k + 1, K)
+    return assemble(
+        loop,
+        rec,
         Kd=k_done,
         termination=termination,
-        sig=sig,
-        constants=constants,
-        ocp=ocp,
-        controller=controller,
-        solver=solver,
         plant_desc=plant.to_dict(),
-        compensation=_COMP_TEXT[comp_mode] if ctl.compensates else "none: u = u*",
-        duration=dur,
-        timings=(build_time, t_end - t_loop0, t_end - t_wall0),
+        compensation=_COMP_TEXT[comp_mode] if loop.compensates else "none: u = u*",
+        build_time=build_time,
+        t_loop0=t_loop0,
     )
+
+
+def _prediction_rows(sc: Scenario, plant: Any) -> np.ndarray:
+    """``C e^{W s}`` at the RK4 stage times ``s`` of an interval (the predictive reading of
+    (30), DOB (19)); ``W`` is skew, so ``e^{Ws}`` is exact by SciPy's expm to ~1e-16."""
+    from scipy.linalg import expm
+
+    from drmpc_verify.paper.observers import design_observer
+
+    Wm = np.asarray(design_observer(sc.observer).W, dtype=float)
+    Cm = np.asarray(sc.observer.C, dtype=float)
+    return np.array([Cm @ expm(Wm * float(si)) for si in plant.sample_times(0.0)])

@@ -50,12 +50,13 @@ from __future__ import annotations
 import functools
 import math
 import time
-from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from drmpc_verify.paper.observers import design_observer, observer_type
+from drmpc_verify.sim import steps
+from drmpc_verify.sim.assemble import assemble
 
 if TYPE_CHECKING:
     from drmpc_verify.implementation import Implementation
@@ -305,305 +306,276 @@ def _build_segment(kind, L1, L, W, C, rho, M, continuous) -> tuple[Any, int]:  #
 
 
 # --------------------------------------------------------------------------- the loop
-def simulate_effects(
-    scenario: Scenario,
-    *,
-    ocp: Any,
-    sig: Any,
-    constants: Any,
-    controller: str,
-    solver: str,
-    duration: float,
-    K: int,
-    substeps: int,
-    progress: Callable[[int, int], None] | None,
-    t_wall0: float,
-) -> SimulationResult:
+def simulate_effects(loop: steps.Loop) -> SimulationResult:
     """Closed loop of Algorithm 1 with the scenario's implementation effects (module docstring)."""
-    from drmpc_verify.mpc.controllers import controller as lookup_controller
-    from drmpc_verify.sim.assemble import _assemble
+    return _EffectsLoop(loop).run()
 
-    compensates = lookup_controller(controller).compensates
-    sc = scenario
-    impl = sc.implementation
-    rho = sc.robot.rho
-    delta, N = sc.horizon.delta, sc.horizon.N
-    continuous = not impl.dob.active
-    F, n = build_segment(sc, substeps=substeps, continuous_dob=continuous)
-    obs = design_observer(sc.observer)
-    nzc = n - 4
-    M = int(substeps)
-    build_time = time.perf_counter() - t_wall0
 
-    noisy = impl.noise.active
-    frames = noise_frames(impl, duration) if noisy else np.zeros((1, 3))
-    rate = impl.noise.rate
+class _Measurement:
+    """The motion-capture frames: the pose the OCP and the DOB see at ``t`` is ``xi + n_j``,
+    ``n_j`` the noise of the frame that began last (:func:`noise_frames`)."""
 
-    def frame(t: float) -> int:
-        return int(math.floor(t * rate + _EPS_T)) if noisy else 0
+    def __init__(self, impl: Implementation, duration: float) -> None:
+        self.noisy = impl.noise.active
+        self.frames = noise_frames(impl, duration) if self.noisy else np.zeros((1, 3))
+        self.rate = impl.noise.rate
 
-    def measure(xi: np.ndarray, t: float) -> np.ndarray:
-        return xi + frames[frame(t)] if noisy else xi.copy()
+    def frame(self, t: float) -> int:
+        """Index of the frame at ``t``."""
+        return int(math.floor(t * self.rate + _EPS_T)) if self.noisy else 0
 
-    dob = None
-    if not continuous:
-        dob = DiscreteDob(sc, float(impl.dob.period), impl.dob.discretization)  # type: ignore[arg-type]
-    hd = dob.h if dob is not None else math.inf
+    def noise(self, t: float) -> np.ndarray:
+        """The noise of the frame at ``t`` (zero without noise)."""
+        return self.frames[self.frame(t)] if self.noisy else np.zeros(3)
 
-    tau = impl.delay.tau
-    m_del = int(math.floor(tau / delta + _EPS_T))
-    f_del = tau - m_del * delta
-    if f_del < _EPS_T * delta:
-        f_del = 0.0
-    limit, step = impl.wheels.limit, impl.wheels.step
+    def __call__(self, xi: np.ndarray, t: float) -> np.ndarray:
+        """The measured pose of ``xi`` at ``t``."""
+        return xi + self.frames[self.frame(t)] if self.noisy else xi.copy()
 
-    # records (the shapes of closed_loop's)
-    t = np.arange(K + 1) * delta
-    rec: dict[str, Any] = {
-        "t": t,
-        "xi_f": np.full((K + 1, 3), np.nan),
-        "dhat": np.full(K + 1, np.nan),
-        "u_star": np.full((K, 2), np.nan),
-        "u_app": np.full((K, 2), np.nan),
-        "V": np.full(K, np.nan),
-        "J_plan": np.full(K, np.nan),
-        "status": np.empty(K, dtype=object),
-        "method": np.empty(K, dtype=object),
-        "success": np.zeros(K, dtype=bool),
-        "iters": np.zeros(K, dtype=int),
-        "stime": np.zeros(K),
-        "cand": np.zeros(K, dtype=bool),
-        "int_e": np.full(K, np.nan),
-        "int_res": np.full(K, np.nan),
-        "max_e": np.full(K, np.nan),
-        "p_fe": np.full((K, 2), np.nan),
-        "pred_xi": np.full((K, N + 1, 3), np.nan),
-        "pred_u": np.full((K, N, 2), np.nan),
-    }
-    ia = {
-        "xi_measured": np.full((K + 1, 3), np.nan),
-        "noise": np.full((K + 1, 3), np.nan),
-        "u_command": np.full((K, 2), np.nan),
-        "wheel_speeds": np.full((K, 2), np.nan),
-        "u_plant_start": np.full((K, 2), np.nan),
-        "u_plant_end": np.full((K, 2), np.nan),
-        "dob_updates": np.zeros(K),
-    }
 
-    X = np.zeros(n)
-    X[:3] = sc.follower.pose0
-    y0 = measure(X[:3], 0.0)
-    if continuous:
-        sig0 = y0[0] * math.cos(y0[2]) + y0[1] * math.sin(y0[2])
-        X[3 : 3 + nzc] = -(np.asarray(obs.L) if obs.type.exosystem else float(obs.L1)) * sig0  # type: ignore[arg-type]
-    else:
-        dob.init(y0)  # type: ignore[union-attr]
-    dh_held = 0.0  # a sampled DOB's current estimate
-    next_dob = 0  # index of the next DOB sample
-    u_plant = np.zeros(2)  # wheels at rest until the first command arrives
-    cmds: dict[int, np.ndarray] = {}  # u*(t_i|t_i), kept until they arrive
+class _EffectsLoop:
+    """The state of one run with implementation effects, and its steps (one per method)."""
 
-    buf, ev = F.buffer()
-    Xin, uin, nin, dhin = np.zeros(n), np.zeros(2), np.zeros(3), np.zeros(1)
-    din, hin = np.zeros(2 * M + 1), np.zeros(1)
-    Xout, eout, dout = np.zeros(n), np.zeros(1), np.zeros(1)
-    for i, a_ in enumerate((Xin, uin, nin, dhin, din, hin)):
-        buf.set_arg(i, a_.data)
-    for i, a_ in enumerate((Xout, eout, dout)):
-        buf.set_res(i, a_.data)
-    simp = np.full(2 * M + 1, 2.0)
-    simp[1::2] = 4.0
-    simp[0] = simp[-1] = 1.0
-    grid = np.arange(2 * M + 1) / (2 * M)
+    def __init__(self, loop: steps.Loop) -> None:
+        sc = loop.scenario
+        impl = sc.implementation
+        self.loop, self.sc, self.impl = loop, sc, impl
+        self.delta = sc.horizon.delta
+        self.continuous = not impl.dob.active
+        F, n = build_segment(sc, substeps=loop.substeps, continuous_dob=self.continuous)
+        self.obs = design_observer(sc.observer)
+        self.nzc = n - 4
+        self.M = int(loop.substeps)
+        self.build_time = time.perf_counter() - loop.t_wall0
+        self.measure = _Measurement(impl, loop.duration)
+        self.dob = None
+        if not self.continuous:
+            self.dob = DiscreteDob(sc, float(impl.dob.period), impl.dob.discretization)  # type: ignore[arg-type]
+        self.hd = self.dob.h if self.dob is not None else math.inf
+        tau = impl.delay.tau
+        self.m_del = int(math.floor(tau / self.delta + _EPS_T))
+        f_del = tau - self.m_del * self.delta
+        self.f_del = 0.0 if f_del < _EPS_T * self.delta else f_del
+        self.rec = steps.new_records(loop.K, sc.horizon.N, self.delta)
+        K = loop.K
+        self.ia = {
+            "xi_measured": np.full((K + 1, 3), np.nan),
+            "noise": np.full((K + 1, 3), np.nan),
+            "u_command": np.full((K, 2), np.nan),
+            "wheel_speeds": np.full((K, 2), np.nan),
+            "u_plant_start": np.full((K, 2), np.nan),
+            "u_plant_end": np.full((K, 2), np.nan),
+            "dob_updates": np.zeros(K),
+        }
+        self.X = np.zeros(n)
+        self.X[:3] = sc.follower.pose0
+        y0 = self.measure(self.X[:3], 0.0)
+        if self.continuous:
+            sig0 = y0[0] * math.cos(y0[2]) + y0[1] * math.sin(y0[2])
+            L = np.asarray(self.obs.L) if self.obs.type.exosystem else float(self.obs.L1)  # type: ignore[arg-type]
+            self.X[3 : 3 + self.nzc] = -L * sig0
+        else:
+            self.dob.init(y0)  # type: ignore[union-attr]
+        self.dh_held = 0.0  # a sampled DOB's current estimate
+        self.next_dob = 0  # index of the next DOB sample
+        self.samples = 0  # DOB samples taken in the current interval
+        self.u_plant = np.zeros(2)  # wheels at rest until the first command arrives
+        self.cmds: dict[int, np.ndarray] = {}  # u*(t_i|t_i), kept until they arrive
+        self.seg = steps.Buffered(F)
+        self.simp = steps.simpson_weights(2 * self.M + 1)
+        self.grid = np.arange(2 * self.M + 1) / (2 * self.M)
+        self.pr0 = np.array(sc.reference.pose0, dtype=float)
+        # a run whose follower leaves the task by far is stopped (an unstable implementation)
+        self.diverge_at = max(1.0, 10.0 * float(np.hypot(*(self.X[:2] - self.ref_xy(0.0)))))
 
-    def current_dhat(tt: float) -> float:
-        if not continuous:
-            return dh_held
-        nin[:] = frames[frame(tt)] if noisy else 0.0
-        y = X[:3] + nin
+    # ------------------------------------------------------------------ the robot
+    def current_dhat(self, tt: float) -> float:
+        """The estimate the robot holds at ``tt``."""
+        if not self.continuous:
+            return self.dh_held
+        X, obs = self.X, self.obs
+        y = X[:3] + self.measure.noise(tt)
         sg = y[0] * math.cos(y[2]) + y[1] * math.sin(y[2])
         if not obs.type.exosystem:
             return float(X[3] + float(obs.L1) * sg)  # type: ignore[arg-type]
-        return float(np.asarray(obs.C) @ (X[3 : 3 + nzc] + np.asarray(obs.L) * sg))
+        return float(np.asarray(obs.C) @ (X[3 : 3 + self.nzc] + np.asarray(obs.L) * sg))
 
-    def dob_sample(tt: float) -> None:
-        nonlocal dh_held
-        y = measure(X[:3], tt)
-        dh_held = dob.estimate(y)  # type: ignore[union-attr]
-        dob.advance(y, u_plant)  # type: ignore[union-attr]
+    def dob_sample(self, tt: float) -> None:
+        """A sample of the discrete DOB at ``tt``: its estimate, then its update."""
+        y = self.measure(self.X[:3], tt)
+        self.dh_held = self.dob.estimate(y)  # type: ignore[union-attr]
+        self.dob.advance(y, self.u_plant)  # type: ignore[union-attr]
+        self.next_dob += 1
+        self.samples += 1
 
-    def arrive(i: int, tt: float) -> None:
-        nonlocal u_plant
-        us = cmds.pop(i)
+    def arrive(self, i: int, tt: float) -> None:
+        """The command of ``t_i`` arrives at ``tt``: (30) with the current estimate, the wheels."""
+        us = self.cmds.pop(i)
         ua = us.copy()
-        if compensates:
-            ua[0] -= current_dhat(tt)
-        ia["u_command"][i] = ua
-        u_plant, ws = wheels(ua, rho, limit, step)
-        ia["wheel_speeds"][i] = ws
-        rec["u_app"][i] = u_plant
+        if self.loop.compensates:
+            ua[0] -= self.current_dhat(tt)
+        self.ia["u_command"][i] = ua
+        w = self.impl.wheels
+        self.u_plant, ws = wheels(ua, self.sc.robot.rho, w.limit, w.step)
+        self.ia["wheel_speeds"][i] = ws
+        self.rec["u_app"][i] = self.u_plant
 
-    from drmpc_verify.paper import kinematics as model
+    def ref_xy(self, tt: float) -> np.ndarray:
+        """The reference position at ``tt`` (1)."""
+        from drmpc_verify.paper import kinematics as model
 
-    pr0 = np.array(sc.reference.pose0, dtype=float)
+        r = self.sc.reference
+        return np.asarray(model.reference_pose(np.array([tt]), self.pr0, r.vr, r.wr)).reshape(-1)[
+            :2
+        ]
 
-    def ref_xy(tt: float) -> np.ndarray:
-        return np.asarray(
-            model.reference_pose(np.array([tt]), pr0, sc.reference.vr, sc.reference.wr)
-        ).reshape(-1)[:2]
-
-    # a run whose follower leaves the task by far is stopped (an unstable implementation)
-    diverge_at = max(1.0, 10.0 * float(np.hypot(*(X[:2] - ref_xy(0.0)))))
-    plan = None
-    termination = "completed"
-    k_done = 0
-    t_loop0 = time.perf_counter()
-    for k in range(K):
-        tk = t[k]
-        # events at t_k: DOB sample, then the OCP, then a command arrival
-        nd = 0
-        if dob is not None and next_dob * hd <= tk + _EPS_T * delta:
-            dob_sample(tk)
-            next_dob += 1
-            nd += 1
-        yk = measure(X[:3], tk)
-        rec["xi_f"][k] = X[:3]
-        ia["xi_measured"][k] = yk
-        ia["noise"][k] = yk - X[:3]
-        rec["dhat"][k] = current_dhat(tk)
-        sol = ocp.solve(yk, tk, warm=plan)
-        rec["status"][k] = sol.status
-        rec["method"][k] = sol.method
-        rec["success"][k] = sol.success
-        rec["iters"][k] = sol.iterations
-        rec["stime"][k] = sol.solve_time
-        if sol.success:
-            plan = sol
-            rec["V"][k] = sol.J
-        elif plan is None:
-            termination = (
-                f"stopped at t = {tk:g} s (step {k}): the OCP has no solution "
-                f"({sol.status}) and there is no previous optimum for the candidate (31)"
-            )
-            break
-        else:
-            plan = ocp.candidate_solution(plan, yk, tk, status=sol.status)
-            rec["cand"][k] = True
-            rec["method"][k] = "candidate(31)"
-        us = np.array(plan.u[0], dtype=float)
-        rec["u_star"][k] = us
-        rec["J_plan"][k] = plan.J
-        rec["pred_xi"][k] = plan.xi
-        rec["pred_u"][k] = plan.u
-        cmds[k] = us
-        i_arr = k - m_del  # the command that arrives in this interval (at offset f_del)
-        if f_del == 0.0 and i_arr in cmds:
-            arrive(i_arr, tk)
-        ia["u_plant_start"][k] = u_plant
-        # breakpoints inside (t_k, t_{k+1}): arrival, DOB samples, noise frames (continuous DOB)
+    # ------------------------------------------------------------------ one interval
+    def events(self, tk: float, arrival: bool) -> list[tuple[float, int, str]]:
+        """Breakpoints inside ``(t_k, t_{k+1})`` as offsets from ``t_k``, in the order of the
+        module docstring: the command's arrival, DOB samples, noise frames (continuous DOB)."""
+        end = tk + self.delta - _EPS_T * self.delta
         events: list[tuple[float, int, str]] = []
-        if f_del > 0.0 and i_arr in cmds:
-            events.append((f_del, 1, "arrive"))
-        if dob is not None:
-            j = next_dob
-            while j * hd < tk + delta - _EPS_T * delta:
-                events.append((j * hd - tk, 0, "dob"))
+        if self.f_del > 0.0 and arrival:
+            events.append((self.f_del, 1, "arrive"))
+        if self.dob is not None:
+            j = self.next_dob
+            while j * self.hd < end:
+                events.append((j * self.hd - tk, 0, "dob"))
                 j += 1
-        if continuous and noisy:
-            j = frame(tk) + 1
-            while j / rate < tk + delta - _EPS_T * delta:
-                events.append((j / rate - tk, 2, "frame"))
+        if self.continuous and self.measure.noisy:
+            j = self.measure.frame(tk) + 1
+            while j / self.measure.rate < end:
+                events.append((j / self.measure.rate - tk, 2, "frame"))
                 j += 1
         events.sort()
+        return events
+
+    def piece(self, t0: float, L: float, us: np.ndarray) -> tuple[float, float, float] | None:
+        """Integrate (3) (+ the continuous DOB) over ``[t0, t0 + L)`` with the input held;
+        returns ``(int |e_dv|, max |e_dv|, int |d_v + v_plant - v*|)`` or None on failure."""
+        seg = self.seg
+        Xin, uin, nin, dhin, din, hin = seg.args
+        dsv = np.asarray(self.loop.sig.value(t0 + self.grid * L), dtype=float)
+        Xin[:] = self.X
+        Xin[-1] = 0.0
+        uin[:] = self.u_plant
+        nin[:] = self.measure.noise(t0) if self.continuous else 0.0
+        dhin[0] = self.dh_held
+        din[:] = dsv
+        hin[0] = L
+        if not seg():
+            return None
+        Xout, eout, _ = seg.res
+        self.X = Xout.copy()
+        res = float((self.simp * (L / (6 * self.M))) @ np.abs(dsv + self.u_plant[0] - us[0]))
+        return float(Xout[-1]), float(eout[0]), res
+
+    def interval(self, k: int, tk: float, us: np.ndarray) -> tuple[float, float, float] | None:
+        """``[t_k, t_{k+1})`` piece by piece between the events; the integrals and the max of
+        :meth:`piece` over the interval, or None if a piece failed."""
+        i_arr = k - self.m_del  # the command that arrives in this interval (at offset f_del)
+        if self.f_del == 0.0 and i_arr in self.cmds:
+            self.arrive(i_arr, tk)
+        self.ia["u_plant_start"][k] = self.u_plant
         I_tot, e_max, res_int = 0.0, 0.0, 0.0
         o = 0.0
-        failed = False
-        for o_next, _, kind in [*events, (delta, 9, "end")]:
+        for o_next, _, kind in [*self.events(tk, i_arr in self.cmds), (self.delta, 9, "end")]:
             L = o_next - o
-            if L > _EPS_T * delta:
-                ts = tk + o + grid * L
-                dsv = np.asarray(sig.value(ts), dtype=float)
-                Xin[:] = X
-                Xin[-1] = 0.0
-                uin[:] = u_plant
-                nin[:] = frames[frame(tk + o)] if (noisy and continuous) else 0.0
-                dhin[0] = dh_held
-                din[:] = dsv
-                hin[0] = L
-                ev()
-                if buf.ret() != 0 or not np.all(np.isfinite(Xout)):
-                    failed = True
-                    break
-                X = Xout.copy()
-                I_tot += float(Xout[-1])
-                e_max = max(e_max, float(eout[0]))
-                res_int += float((simp * (L / (6 * M))) @ np.abs(dsv + u_plant[0] - us[0]))
+            if L > _EPS_T * self.delta:
+                # t_k + o + grid L: the piece's RK4 stage times
+                got = self.piece(tk + o, L, us)
+                if got is None:
+                    return None
+                I_tot += got[0]
+                e_max = max(e_max, got[1])
+                res_int += got[2]
                 o = o_next
             if kind == "dob":
-                dob_sample(tk + o_next)
-                next_dob += 1
-                nd += 1
+                self.dob_sample(tk + o_next)
             elif kind == "arrive":
-                arrive(i_arr, tk + o_next)
-        if failed:
-            termination = f"stopped at t = {tk:g} s (step {k}): the plant integration failed"
-            break
-        gap = float(np.hypot(*(X[:2] - ref_xy(tk + delta))))
-        if gap > diverge_at:
-            termination = (
-                f"stopped at t = {tk + delta:g} s (step {k + 1}): the closed loop diverged "
-                f"(distance to the reference {gap:.3g} m > {diverge_at:.3g} m)"
+                self.arrive(i_arr, tk + o_next)
+        return I_tot, e_max, res_int
+
+    def record_state(self, k: int, tk: float) -> None:
+        """``xi_f(t_k)``, its measurement and the robot's estimate at ``t_k``."""
+        X = self.X
+        yk = self.measure(X[:3], tk)
+        self.rec["xi_f"][k] = X[:3]
+        self.ia["xi_measured"][k] = yk
+        self.ia["noise"][k] = yk - X[:3]
+        self.rec["dhat"][k] = self.current_dhat(tk)
+
+    # ------------------------------------------------------------------ the run
+    def run(self) -> SimulationResult:
+        """Every step (events at ``t_k``: DOB sample, then the OCP, then a command arrival)."""
+        loop, rec, delta = self.loop, self.rec, self.delta
+        plan = None
+        termination = "completed"
+        k_done = 0
+        t_loop0 = time.perf_counter()
+        for k in range(loop.K):
+            tk = rec["t"][k]
+            self.samples = 0
+            if self.dob is not None and self.next_dob * self.hd <= tk + _EPS_T * delta:
+                self.dob_sample(tk)
+            self.record_state(k, tk)
+            plan, why = steps.solve_step(
+                loop.ocp, rec, k, self.ia["xi_measured"][k].copy(), tk, plan
             )
-            ia["u_plant_end"][k] = u_plant
-            rec["int_e"][k], rec["int_res"][k], rec["max_e"][k] = I_tot, res_int, e_max
-            rec["p_fe"][k] = X[:2] - plan.xi[1, :2]
+            if plan is None:
+                termination = why
+                break
+            us = np.array(plan.u[0], dtype=float)
+            self.cmds[k] = us
+            got = self.interval(k, tk, us)
+            if got is None:
+                termination = steps.stopped(tk, k, "the plant integration failed")
+                break
+            self.ia["u_plant_end"][k] = self.u_plant
+            I_tot, e_max, res_int = got
+            steps.record_interval(rec, k, self.X, plan, int_e=I_tot, int_res=res_int, max_e=e_max)
             k_done = k + 1
-            break
-        ia["u_plant_end"][k] = u_plant
-        ia["dob_updates"][k] = nd
-        rec["int_e"][k] = I_tot
-        rec["int_res"][k] = res_int
-        rec["max_e"][k] = e_max
-        rec["p_fe"][k] = X[:2] - plan.xi[1, :2]
-        k_done = k + 1
-        if progress is not None:
-            progress(k + 1, K)
-    t_end = time.perf_counter()
-    Kd = k_done
-    rec["xi_f"][Kd] = X[:3]
-    yK = measure(X[:3], t[Kd])
-    ia["xi_measured"][Kd] = yK
-    ia["noise"][Kd] = yK - X[:3]
-    rec["dhat"][Kd] = current_dhat(t[Kd])
-    arrays = {k_: (v[: Kd + 1] if v.shape[0] == K + 1 else v[:Kd]) for k_, v in ia.items()}
-    comp = (
-        "(30) on the robot: u = u*(t_k|t_k) - [dhat_v, 0] with the DOB's estimate when the "
-        "command arrives (t_k + tau), held until the next one; then the wheels"
-        if compensates
-        else "none: u = u*, delayed and through the wheels"
-    )
-    plant_desc = {
-        "integrator": "RK4 (fixed step) per piece between events",
-        "substeps_per_piece": M,
-        "observer": obs.kind,
-        "observer_discretization": impl.dob.discretization,
-        "disturbance_samples": "RK4 stage times of each piece",
-    }
-    return _assemble(
-        sc,
-        rec,
-        K=K,
-        Kd=Kd,
-        termination=termination,
-        sig=sig,
-        constants=constants,
-        ocp=ocp,
-        controller=controller,
-        solver=solver,
-        plant_desc=plant_desc,
-        compensation=comp,
-        duration=duration,
-        timings=(build_time, t_end - t_loop0, t_end - t_wall0),
-        implementation=impl.describe(),
-        implementation_arrays=arrays,
-    )
+            gap = float(np.hypot(*(self.X[:2] - self.ref_xy(tk + delta))))
+            if gap > self.diverge_at:
+                termination = steps.stopped(
+                    tk + delta,
+                    k + 1,
+                    f"the closed loop diverged (distance to the reference {gap:.3g} m > "
+                    f"{self.diverge_at:.3g} m)",
+                )
+                break  # (the step's DOB samples are not recorded)
+            self.ia["dob_updates"][k] = self.samples
+            if loop.progress is not None:
+                loop.progress(k + 1, loop.K)
+        return self.result(k_done, termination, t_loop0)
+
+    def result(self, Kd: int, termination: str, t_loop0: float) -> SimulationResult:
+        """The state at the end, the implementation's records, the result."""
+        self.record_state(Kd, self.rec["t"][Kd])
+        K = self.loop.K
+        arrays = {k_: (v[: Kd + 1] if v.shape[0] == K + 1 else v[:Kd]) for k_, v in self.ia.items()}
+        comp = (
+            "(30) on the robot: u = u*(t_k|t_k) - [dhat_v, 0] with the DOB's estimate when the "
+            "command arrives (t_k + tau), held until the next one; then the wheels"
+            if self.loop.compensates
+            else "none: u = u*, delayed and through the wheels"
+        )
+        plant_desc = {
+            "integrator": "RK4 (fixed step) per piece between events",
+            "substeps_per_piece": self.M,
+            "observer": self.obs.kind,
+            "observer_discretization": self.impl.dob.discretization,
+            "disturbance_samples": "RK4 stage times of each piece",
+        }
+        return assemble(
+            self.loop,
+            self.rec,
+            Kd=Kd,
+            termination=termination,
+            plant_desc=plant_desc,
+            compensation=comp,
+            build_time=self.build_time,
+            t_loop0=t_loop0,
+            implementation=self.impl.describe(),
+            implementation_arrays=arrays,
+        )
