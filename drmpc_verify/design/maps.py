@@ -65,6 +65,28 @@ def model_margins(
     A float transcription of :func:`drmpc_verify.certify.conditions.analyse` at the scenario's
     gains and at ``varrho``/``eps`` (default: the scenario's; both must then be set).  Used
     to check the model against the certificate; the certificate remains the authority.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The design (gains ``k~1``, ``k~2``, observer, disturbance bound).
+    reading : Reading, optional
+        Readings (ambiguities B, C, D: tightening (26), ``lambda_r`` in ``r``, compensation) of the
+        conditions; default the scenario's own.
+    varrho : float, optional
+        ``varrho`` (m/s); default ``scenario.varrho``.
+    eps : float, optional
+        Terminal-region radius ``eps`` of (28) (m); default ``scenario.eps``.
+
+    Returns
+    -------
+    dict of str -> (float, bool)
+        Condition id -> (normalized margin, holds).
+
+    Raises
+    ------
+    ScenarioError
+        If ``varrho`` or ``eps`` is neither given nor set in the scenario.
     """
     pb, _ = _problem_for(scenario, reading)
     v = varrho if varrho is not None else scenario.varrho
@@ -95,6 +117,14 @@ class RegionMap:
     title: str
 
     def to_dict(self) -> dict[str, Any]:
+        """The map as a JSON-safe dictionary (``design --region-map`` data).
+
+        Returns
+        -------
+        dict
+            The grids ``varrho`` and ``eps``, each condition's ``margins`` and the ``admissible``
+            mask as nested lists, the design ``point``, the ``reading``, ``fixed_ok`` and ``title``.
+        """
         return {
             "varrho": self.varrho.tolist(),
             "eps": self.eps.tolist(),
@@ -135,6 +165,25 @@ def region_map(
 
     The default window covers the varrho interval that the conditions allow (with 40 %
     context) and the band ``eps in [r (T-delta)/T, r)`` over it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The design; its gains ``k~1``, ``k~2`` and observer are kept fixed.
+    reading : Reading, optional
+        Readings (ambiguities B, C, D: tightening (26), ``lambda_r`` in ``r``, compensation) of the
+        conditions; default the scenario's own.
+    n : int, optional
+        Grid points along each axis (161 by default).
+    varrho_range : (float, float), optional
+        ``varrho`` window (m/s); default the admissible interval with 40 % context.
+    eps_range : (float, float), optional
+        ``eps`` window (m); default around the band ``[r (T - delta)/T, r)`` of Lemma 3 (2) and
+        (28) over the ``varrho`` window.
+
+    Returns
+    -------
+    RegionMap
 
     Notes
     -----
@@ -202,7 +251,21 @@ def region_map(
 
 
 def plot_region_map(rm: RegionMap, ax: Any = None) -> Any:
-    """Plot a :class:`RegionMap`: admissible region shaded, each condition's boundary labelled."""
+    """Plot a :class:`RegionMap`: admissible region shaded, each condition's boundary labelled.
+
+    Parameters
+    ----------
+    rm : RegionMap
+        The data, from :func:`region_map`.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into; default a new figure (Agg backend). Needs the ``report`` extra
+        (matplotlib).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The axes drawn into (``varrho`` in m/s on x, ``eps`` in m on y, the design as a star).
+    """
     from drmpc_verify._extras import require
 
     matplotlib = require("matplotlib", "the design figures")
@@ -254,6 +317,15 @@ class PeakMap:
     title: str
 
     def to_dict(self) -> dict[str, Any]:
+        """The map as a JSON-safe dictionary.
+
+        Returns
+        -------
+        dict
+            ``scales``, per pattern the ``lower``/``upper`` peak enclosures and ``decay`` rates
+            (NaN where no gain was placed, under the package's JSON rule), ``reference_speed``,
+            ``scenario_scale`` and ``title``.
+        """
         return {
             "scales": self.scales.tolist(),
             "patterns": {
@@ -275,6 +347,31 @@ def peak_map(
     progress: Callable[[str], None] | None = None,
 ) -> PeakMap:
     """Certified ``sup_t ||e^{(W-LC)t}||`` of placed DOB (19) gains against the pole scaling.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A DOB (19) scenario (its exosystem (18) and poles).
+    patterns : sequence of str, optional
+        Pole patterns of :data:`POLE_PATTERNS` (default all; ``"scenario"`` only when the
+        scenario has poles).
+    scales : sequence of float, optional
+        Pole-scaling factors (default 25 factors from 1/8 to 8, geometric); scale 1 is the mean
+        ``|pole|`` of the scenario's poles.
+    rtol : float, optional
+        Requested relative width ``(upper - lower)/lower`` of each certified peak enclosure
+        (:func:`~drmpc_verify.rigorous.transient.transient_peak`), ``1e-6`` by default.
+    progress : callable, optional
+        Called with a one-line text before each evaluation (the progress lines of ``design``).
+
+    Returns
+    -------
+    PeakMap
+
+    Raises
+    ------
+    ScenarioError
+        If the scenario's observer is DOB (14) (its error system (15) is scalar).
 
     Notes
     -----
@@ -315,7 +412,21 @@ def peak_map(
 
 
 def plot_peak_map(pm: PeakMap, ax: Any = None) -> Any:
-    """Plot a :class:`PeakMap` (log-log), with the lower limit 1 attained by ``L = lambda C^T``."""
+    """Plot a :class:`PeakMap` (log-log), with the lower limit 1 attained by ``L = lambda C^T``.
+
+    Parameters
+    ----------
+    pm : PeakMap
+        The data, from :func:`peak_map`.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into; default a new figure (Agg backend). Needs the ``report`` extra
+        (matplotlib).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The axes drawn into (scaling factor on x, ``sup_t ||e^{(W-LC)t}||`` of (32) on y).
+    """
     if ax is None:
         from drmpc_verify._extras import require
 
@@ -367,6 +478,14 @@ class EtaMap:
     title: str
 
     def to_dict(self) -> dict[str, Any]:
+        """The map as a JSON-safe dictionary.
+
+        Returns
+        -------
+        dict
+            ``speeds``, ``speed_label``, per series the largest ``eta`` (NaN: none, under the
+            package's JSON rule), ``eta_declared``, ``disturbance_sup``, ``reading`` and ``title``.
+        """
         return {
             "speeds": self.speeds.tolist(),
             "speed_label": self.speed_label,
@@ -393,6 +512,30 @@ def eta_map(
     DOB (19): per pole pattern and pole-scaling factor, with the certified peak of that
     gain (``peaks`` may pass a :class:`PeakMap` to reuse).  DOB (14): per gain ``L1``
     (``sup|d_v'|/L1 <= eta`` then bounds eta from below).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The design to start from (robot, reference, weights, horizon, observer type).
+    reading : Reading, optional
+        Readings (ambiguities B, C, D: tightening (26), ``lambda_r`` in ``r``, compensation) of the
+        conditions; default the scenario's own.
+    patterns : sequence of str, optional
+        DOB (19): pole patterns, as :func:`peak_map`.
+    scales : sequence of float, optional
+        DOB (19): pole-scaling factors, as :func:`peak_map`.
+    L1s : sequence of float, optional
+        DOB (14): observer gains ``L1`` of (16) (1/s); default the scenario's ``L1`` times 21
+        factors from 1/32 to 8.
+    peaks : PeakMap, optional
+        DOB (19): a peak map of the same patterns and scales, to reuse.
+    progress : callable, optional
+        Called with a one-line text before each evaluation (the progress lines of ``design``).
+
+    Returns
+    -------
+    EtaMap
+        ``eta_max`` (m/s) per observer speed.
 
     Notes
     -----
@@ -450,7 +593,22 @@ def eta_map(
 
 
 def plot_eta_map(em: EtaMap, ax: Any = None) -> Any:
-    """Plot an :class:`EtaMap` with the declared eta and the true ``sup|d_v|``."""
+    """Plot an :class:`EtaMap` with the declared eta and the true ``sup|d_v|``.
+
+    Parameters
+    ----------
+    em : EtaMap
+        The data, from :func:`eta_map`.
+    ax : matplotlib.axes.Axes, optional
+        Axes to draw into; default a new figure (Agg backend). Needs the ``report`` extra
+        (matplotlib).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The axes drawn into (observer speed on x, the largest ``eta`` of Assumption 1 in m/s on
+        y).
+    """
     if ax is None:
         from drmpc_verify._extras import require
 

@@ -66,6 +66,13 @@ class ObserverCandidate:
     lmi_status: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
+        """The candidate as a JSON-safe dictionary (one key per field).
+
+        Returns
+        -------
+        dict
+            Complex poles and non-finite numbers under the package's JSON rule.
+        """
         return {
             "method": self.method,
             "label": self.label,
@@ -235,6 +242,11 @@ def place_search(
         estimate ranks the scales and only each pattern's best scale is enclosed.
     min_decay : float, optional
         Rank only gains with ``-max Re eig(W - LC) >= min_decay`` [1/s].
+    rtol : float, optional
+        Requested relative width ``(upper - lower)/lower`` of each certified peak enclosure
+        (:func:`~drmpc_verify.rigorous.transient.transient_peak`), ``1e-6`` by default.
+    progress : callable, optional
+        Called with a one-line text before each evaluation (the progress lines of ``design``).
 
     Returns
     -------
@@ -356,6 +368,30 @@ def lmi_search(
     With ``certify_all=False`` only the alpha = 0 gain and the alpha > 0 gain with the smallest
     floating-point peak estimate (among those with decay rate ``>= min_decay``, if given) are
     enclosed (and returned); the others are ranked only.
+
+    Parameters
+    ----------
+    sc : Scenario
+        A DOB (19) scenario (its exosystem (18)).
+    alphas : sequence of float, optional
+        Decay rates ``alpha`` (1/s) of the LMI; default 7 rates from ``s_ref/64`` to ``2 s_ref``
+        (``s_ref`` the mean ``|pole|`` of the scenario's poles), plus ``min_decay`` when given.
+    rtol : float, optional
+        Requested relative width ``(upper - lower)/lower`` of each certified peak enclosure
+        (:func:`~drmpc_verify.rigorous.transient.transient_peak`), ``1e-6`` by default.
+    include_dissipative : bool, optional
+        Also return the closed-form ``alpha = 0`` gain ``L = lambda C^T`` (``True`` by default).
+    certify_all : bool, optional
+        Enclose the peak of every gain (``True`` by default).
+    min_decay : float, optional
+        Required decay rate ``-max Re eig(W - LC)`` (1/s) for the ranked gains.
+    progress : callable, optional
+        Called with a one-line text before each evaluation (the progress lines of ``design``).
+
+    Returns
+    -------
+    list of ObserverCandidate
+        The certified candidates.
 
     Notes
     -----

@@ -84,6 +84,14 @@ class Infeasibility:
     mismatch: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
+        """The explanation as a JSON-safe dictionary (``design --json`` when no design certifies).
+
+        Returns
+        -------
+        dict
+            ``reading``, ``summary``, ``fixed_failures``, ``conflicts``, ``critical``, ``readings``,
+            the ``repair`` (its scenario as :meth:`Scenario.to_dict`) and ``mismatch``.
+        """
         rep = None
         if self.repair is not None:
             rep = {
