@@ -68,6 +68,10 @@ def run_campaign(
 
     Parameters
     ----------
+    campaign : Campaign
+        The validated campaign (:func:`load_campaign_file`).
+    directory : str or Path
+        Output directory (created; the records go to ``tasks/``).
     executor : {"local", "dask", "inline"}
         ``local``: a spawn-context process pool of ``workers`` processes (default: the
         usable cores); ``dask``: dask.distributed at ``scheduler``, else a LocalCluster of
@@ -78,9 +82,14 @@ def run_campaign(
         Use a directory that holds a different campaign (another name or base scenario):
         its task records are removed and its outputs replaced.  Without it, such a
         directory is refused (:class:`ScenarioError`) before anything is written.
-
-    Corrupt task records (empty, truncated, not JSON, another schema) are reported on
-    ``stream`` (default stderr) and in :attr:`CampaignRun.corrupt`, and re-run.
+    workers : int, optional
+        Worker processes (``local``, or the LocalCluster of ``dask``).
+    scheduler : str, optional
+        Address of a dask.distributed scheduler (``dask`` only).
+    progress : bool, optional
+        Show the ``done / total, failures, ETA`` line on ``stream`` (``True`` by default).
+    stream : file-like, optional
+        Where progress and notes go (default stderr).
 
     Returns
     -------
@@ -89,6 +98,9 @@ def run_campaign(
 
     Notes
     -----
+    Corrupt task records (empty, truncated, not JSON, another schema) are reported on
+    ``stream`` (default stderr) and in :attr:`CampaignRun.corrupt`, and re-run.
+
     Each record is written atomically to ``directory/tasks/<id>.json`` as its task
     finishes, so an interrupted campaign loses only the tasks in flight, and running it
     again on the same directory runs only what is missing.

@@ -32,6 +32,16 @@ def load_campaign_file(path: str | Path) -> Campaign:
     """Read, validate and expand a campaign TOML file (``"-"``: standard input; a relative
     ``base`` is then relative to the working directory).
 
+    Parameters
+    ----------
+    path : str or Path
+        The campaign TOML file, or ``"-"`` for standard input.
+
+    Returns
+    -------
+    Campaign
+        Validated, with its tasks already expanded.
+
     Raises
     ------
     ScenarioError
@@ -54,6 +64,27 @@ def parse_campaign(
     One step per table, in this order (the first bad value is the one reported):
     ``[campaign]`` (:func:`_parse_header`, the base scenario by :func:`_base_scenario`),
     ``[task_options]``, ``[set]``, ``[grid]``, ``[random]``, then the checks across them.
+
+    Parameters
+    ----------
+    data : mapping
+        The campaign's tables (``[campaign]``, ``[task_options]``, ``[set]``, ``[grid]``,
+        ``[random]``), as read from TOML.
+    base_dir : str or Path, optional
+        Directory a relative ``campaign.base`` scenario path is resolved against (``"."`` by
+        default).
+    source_text : str, optional
+        The TOML text the dict came from, kept to be written as ``campaign.toml`` in the output
+        directory (nothing is written when empty).
+
+    Returns
+    -------
+    Campaign
+
+    Raises
+    ------
+    ScenarioError
+        On the first invalid table or value, naming its field.
     """
     if not isinstance(data, Mapping):
         raise ScenarioError("<campaign>", data, "a table")

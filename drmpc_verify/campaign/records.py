@@ -74,7 +74,18 @@ def _cell(v: Any) -> Any:
 
 def flat_row(rec: Mapping[str, Any]) -> dict[str, Any]:
     """One table row: ``task_id, status, verdict, seed, param.*, derived.*, summary.*,
-    monitor.<name>.verdict / .worst_margin, error, timing.*`` (lists and dicts as JSON text)."""
+    monitor.<name>.verdict / .worst_margin, error, timing.*`` (lists and dicts as JSON text).
+
+    Parameters
+    ----------
+    rec : mapping
+        One task record (``tasks/<id>.json``, as read back).
+
+    Returns
+    -------
+    dict
+        Column name -> cell value (``None``, number, string).
+    """
     row: dict[str, Any] = {
         "task_id": rec["task_id"],
         "status": rec["status"],
@@ -108,6 +119,21 @@ def summarize(
     The fraction is over the runs that completed (``status == "ok"``); tasks that raised are
     counted apart (``failed``).  The worst case is the run with the smallest worst margin (a
     failing verdict first), with its parameters.
+
+    Parameters
+    ----------
+    records : sequence of mapping
+        The task records present.
+    total : int, optional
+        Number of tasks of the campaign (default ``len(records)``: a complete campaign).
+    name : str, optional
+        The campaign's name, written into the summary.
+
+    Returns
+    -------
+    dict
+        The summary (``schema`` :data:`SUMMARY_SCHEMA`): counts, verdicts, per-monitor figures,
+        failing and failed tasks with their replay files.
     """
     from drmpc_verify.jsonio import decode_float
 
@@ -186,7 +212,19 @@ def _fmt(x: Any) -> str:
 
 
 def summary_markdown(summary: Mapping[str, Any]) -> str:
-    """A short Markdown page of :func:`summarize`."""
+    """A short Markdown page of :func:`summarize`.
+
+    Parameters
+    ----------
+    summary : mapping
+        The output of :func:`summarize` (or :meth:`CampaignResults.summary`).
+
+    Returns
+    -------
+    str
+        The page: the counts, one table row per monitor (held fraction, worst margin and its
+        task) and the failing tasks with their replay command.
+    """
     s = summary
     missing = (
         "" if s["complete"] else (f", {s['missing']} missing: run the campaign again to resume")
@@ -277,10 +315,12 @@ class CampaignResults:
 
     @property
     def name(self) -> str:
+        """The campaign's name (from ``campaign.json``)."""
         return self.manifest["campaign"]["name"]
 
     @property
     def complete(self) -> bool:
+        """Whether every task of the campaign has a record (nothing :attr:`missing`)."""
         return not self.missing
 
     def rows(self) -> list[dict[str, Any]]:
@@ -300,9 +340,32 @@ class CampaignResults:
         return self.table().to_pandas()
 
     def summary(self) -> dict[str, Any]:
+        """:func:`summarize` of the records, over all the campaign's tasks.
+
+        Returns
+        -------
+        dict
+        """
         return summarize(self.records, total=len(self.manifest["tasks"]), name=self.name)
 
     def record(self, task_id: str) -> dict[str, Any]:
+        """The record of one task.
+
+        Parameters
+        ----------
+        task_id : str
+            The task's id.
+
+        Returns
+        -------
+        dict
+            The record as stored in ``tasks/<task_id>.json``.
+
+        Raises
+        ------
+        KeyError
+            If the task has no record.
+        """
         for r in self.records:
             if r["task_id"] == task_id:
                 return r

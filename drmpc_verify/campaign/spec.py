@@ -461,10 +461,12 @@ class TaskSpec:
 
     @property
     def controller(self) -> str:
+        """The task's controller name (its ``controller`` parameter)."""
         return self.params["controller"]
 
     @property
     def duration(self) -> float:
+        """The task's simulated time (s), its ``duration`` parameter."""
         return self.params["duration"]
 
 
@@ -539,6 +541,27 @@ class Campaign:
         return list(self._tasks)
 
     def scenario_for(self, params: Mapping[str, Any], seed: int, task_id: str) -> Scenario:
+        """The scenario of one task: the base scenario with ``params`` applied.
+
+        Parameters
+        ----------
+        params : mapping
+            Axis -> value of the task (dotted scenario fields, ``duration``, ``controller``).
+        seed : int
+            The task's seed (a ``bounded`` disturbance without its own ``disturbance.seed`` uses it).
+        task_id : str
+            The task's id, named in the scenario's description and in errors.
+
+        Returns
+        -------
+        Scenario
+            Validated.
+
+        Raises
+        ------
+        ScenarioError
+            If the parameters make an invalid scenario.
+        """
         return _task_scenario(self.base.to_dict(), params, seed, task_id, self.name)
 
 
