@@ -66,16 +66,48 @@ class Certificate:
 
     @property
     def verdict(self) -> str:
+        """The overall verdict, ``holds`` / ``fails`` / ``inconclusive`` (the analysis's).
+
+        ``holds`` only when every condition's ball-arithmetic margin enclosure is on the right side
+        of zero; a float check can make it ``fails``, never ``holds``.
+        """
         return self.analysis.verdict
 
     @property
     def conditions(self):
+        """Every condition of the analysis (tuple of :class:`ConditionCheck`), static ones first."""
         return self.analysis.conditions
 
     def condition(self, cid: str):
+        """The condition with id ``cid``.
+
+        Parameters
+        ----------
+        cid : str
+            A condition id, e.g. ``"lemma3.1"`` (as in the certificate's table).
+
+        Returns
+        -------
+        ConditionCheck
+
+        Raises
+        ------
+        KeyError
+            If no condition has that id.
+        """
         return self.analysis.condition(cid)
 
     def to_dict(self) -> dict[str, Any]:
+        """The certificate as a JSON-safe dictionary (schema :data:`SCHEMA_VERSION`).
+
+        Returns
+        -------
+        dict
+            Tool and version, ``input_hash``, the scenario and reading, ``varrho`` and ``eps`` with
+            their sources, the quantities, conditions and checks, the feasible sets, the binding
+            conditions, the verdict counts and the verdict.  Non-finite numbers are the strings
+            ``"inf"``, ``"-inf"``, ``"nan"``.
+        """
         from drmpc_verify import __version__
 
         an = self.analysis
@@ -107,9 +139,23 @@ class Certificate:
         }
 
     def to_json(self) -> str:
+        """:meth:`to_dict` as JSON text (indent 2, no NaN literals, final newline).
+
+        Returns
+        -------
+        str
+            What ``certify --format json`` writes.
+        """
         return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
 
     def to_markdown(self) -> str:
+        """The certificate as a Markdown page (:func:`render_markdown` of :meth:`to_dict`).
+
+        Returns
+        -------
+        str
+            Same content as the JSON: verdict, readings, the table of conditions, the feasible sets.
+        """
         return render_markdown(self.to_dict())
 
 
@@ -129,6 +175,30 @@ def certify(
     eps: float | None = None,
 ) -> Certificate:
     """Certify one design: evaluate every offline condition (see :func:`~drmpc_verify.certify.conditions.analyse`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The design (robot, reference, weights, terminal gains, horizon, observer, disturbance).
+    reading : Reading, optional
+        Readings of ambiguities B-D (tightening (26), ``lambda_r`` in ``r``, compensation);
+        default ``scenario.reading``.
+    varrho : float, optional
+        Design bound ``varrho`` on the DOB estimation error (m/s), in ``[0, a)``; default the
+        scenario's, else the witness (see :func:`analyse`).
+    eps : float, optional
+        Terminal-region radius ``eps`` of (28) (m), ``> 0``; default the scenario's, else the
+        witness.
+
+    Returns
+    -------
+    Certificate
+        The analysis and the hash of its inputs.
+
+    Raises
+    ------
+    ScenarioError, OptionError
+        On an invalid reading, ``varrho`` or ``eps``.
 
     Examples
     --------

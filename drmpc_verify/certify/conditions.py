@@ -119,6 +119,22 @@ class Analysis:
     verdict: str
 
     def condition(self, cid: str) -> ConditionCheck:
+        """The condition with id ``cid``.
+
+        Parameters
+        ----------
+        cid : str
+            A condition id (as in :attr:`conditions`).
+
+        Returns
+        -------
+        ConditionCheck
+
+        Raises
+        ------
+        KeyError
+            If no condition has that id.
+        """
         for c in self.conditions:
             if c.id == cid:
                 return c
@@ -126,6 +142,10 @@ class Analysis:
 
     @property
     def min_normalized_margin(self) -> float:
+        """Smallest normalized margin over the conditions in the objective (NaN if none is finite).
+
+        The design searches maximise it; the conditions attaining it are :meth:`binding_conditions`.
+        """
         vals = [
             c.normalized_margin
             for c in self.conditions
@@ -134,6 +154,20 @@ class Analysis:
         return min(vals) if vals else math.nan
 
     def binding_conditions(self, rtol: float = 1e-6) -> list[str]:
+        """Ids of the conditions whose normalized margin is (within ``rtol``) the smallest.
+
+        Parameters
+        ----------
+        rtol : float, optional
+            Relative tolerance on :attr:`min_normalized_margin` (``1e-6`` by default, at least
+            absolute ``rtol``).
+
+        Returns
+        -------
+        list of str
+            In the order of :attr:`conditions`; only conditions in the objective with a finite
+            margin.
+        """
         m = self.min_normalized_margin
         return [
             c.id

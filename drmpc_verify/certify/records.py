@@ -111,6 +111,15 @@ class Quantity:
     note: str = ""
 
     def to_dict(self) -> dict[str, Any]:
+        """The quantity as a JSON-safe dictionary.
+
+        Returns
+        -------
+        dict
+            ``value``, ``lower``, ``upper`` (numbers or nested lists; non-finite as strings),
+            ``reference`` and ``note``.
+        """
+
         def conv(v: Any) -> Any:
             if isinstance(v, (list, tuple)):
                 return [conv(x) for x in v]
@@ -128,7 +137,21 @@ class Quantity:
 
 
 def verdict_of(lo: float, hi: float, strict: bool) -> str:
-    """Verdict from a margin enclosure ``[lo, hi]`` (NaN bounds give ``inconclusive``)."""
+    """Verdict from a margin enclosure ``[lo, hi]`` (NaN bounds give ``inconclusive``).
+
+    Parameters
+    ----------
+    lo, hi : float
+        Lower and upper bounds of the margin's ball-arithmetic enclosure (``rhs - lhs``).
+    strict : bool
+        Whether the relation is strict (``<``): then ``holds`` needs ``lo > 0`` and ``fails``
+        ``hi <= 0``; otherwise (``<=``) ``holds`` needs ``lo >= 0`` and ``fails`` ``hi < 0``.
+
+    Returns
+    -------
+    {"holds", "fails", "inconclusive"}
+        ``inconclusive`` when the enclosure straddles the boundary.
+    """
     if math.isnan(lo) or math.isnan(hi):
         return "inconclusive"
     if strict:
@@ -157,7 +180,17 @@ def float_verdict(margin: float, tol: float) -> str:
 
 
 def worst_verdict(verdicts: Sequence[str]) -> str:
-    """``fails`` if any fails, else ``inconclusive`` if any is, else ``holds``."""
+    """``fails`` if any fails, else ``inconclusive`` if any is, else ``holds``.
+
+    Parameters
+    ----------
+    verdicts : sequence of str
+        Verdicts of the conditions (an empty sequence gives ``holds``).
+
+    Returns
+    -------
+    {"holds", "fails", "inconclusive"}
+    """
     if any(v == "fails" for v in verdicts):
         return "fails"
     if any(v == "inconclusive" for v in verdicts):
