@@ -433,13 +433,13 @@ def check_compensation(compensation: str, observer_kind: str) -> None:
     """Raise unless ``compensation`` is a known reading that the observer supports.
 
     ``"predictive"`` extrapolates the estimate with the exosystem (18): only observer types
-    with ``exosystem`` (DOB (19)) support it.
+    that list it in their ``compensations`` (DOB (19)) support it.
     """
     if compensation not in COMPENSATIONS:
         raise ScenarioError(
             "reading.compensation", compensation, f"one of {list(COMPENSATIONS)}", "(30)"
         )
-    if compensation == "predictive" and not observer_type(observer_kind).exosystem:
+    if compensation not in observer_type(observer_kind).compensations:
         raise ScenarioError(
             "reading.compensation",
             compensation,

@@ -111,7 +111,7 @@ def compare_compensations(
     tg = tightening or rd.tightening
     lm = lambda_r or rd.lambda_r
     comps = ["continuous", "held"]
-    if scenario.observer.type.exosystem:
+    if "predictive" in scenario.observer.type.compensations:
         comps.append("predictive")
     certs = {
         c: certify(scenario, reading=Reading(tightening=tg, lambda_r=lm, compensation=c))

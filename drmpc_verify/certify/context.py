@@ -197,7 +197,7 @@ def _build_ctx(sc: Scenario, reading: Reading) -> _Ctx:
     peak = Cnorm = d0norm = None
     edv_sup = dhat_sup = e0 = None
     edv_note = ""
-    if not obs.type.exosystem:  # DOB (14): the error of (15) is scalar, its pole -L1
+    if obs.type.applies("theorem1.1"):  # DOB (14): the error of (15) is scalar, its pole -L1
         gain = sc.observer.L1
         assert gain is not None  # a DOB (14) record always carries its gain
         L1 = arb(gain)

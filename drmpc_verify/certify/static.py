@@ -252,7 +252,7 @@ def _static_conditions(cx: _Ctx) -> list[ConditionCheck]:
             )
     out.append(_eq12_check(sc))
     # Observer stability (Proposition 1 / 2)
-    if not cx.obs.type.exosystem:
+    if cx.obs.type.applies("theorem1.1"):  # Proposition 1: the scalar error pole -L1
         L1 = arb(sc.observer.L1)
         out.append(
             _make_check(
@@ -617,7 +617,7 @@ def _consistency_checks(sc: Scenario) -> list[ConditionCheck]:
     )
 
     # (20) from (19): d/dt dhat = z2' + l2 xi' ; e_d' = W d - dhat'.
-    if sc.observer.type.exosystem:
+    if sc.observer.frequencies:  # the observer's own exosystem (18)
         freqs = sc.observer.frequencies
         Cv = np.asarray(sc.observer.C)
         obs = design_observer(sc.observer)
@@ -665,8 +665,9 @@ def _consistency_checks(sc: Scenario) -> list[ConditionCheck]:
             statement="(20) and (22) follow from (19), (21) along (3) with d_v = C d (AD)"
             + (
                 ""
-                if sc.observer.type.exosystem
-                else " (checked on a generic 1-frequency exosystem: this design uses DOB (14))"
+                if sc.observer.frequencies
+                else " (checked on a generic 1-frequency exosystem: this design uses "
+                f"{sc.observer.type.title})"
             ),
             relation="max residual <= 1e-12 (1 + |L|)^2 (1 + max c)",
             lhs=worst,

@@ -25,6 +25,7 @@ from drmpc_verify.design.solver import (
     _Sol,
     _Solver,
 )
+from drmpc_verify.paper.observers import observer_type
 from drmpc_verify.scenario import LAMBDA_R_READINGS, TIGHTENINGS, Reading
 
 if TYPE_CHECKING:
@@ -168,9 +169,9 @@ def _critical(solver: _Solver, prm: Mapping[str, Any]) -> dict[str, dict[str, An
             else "no disturbance bound eta admits a certified design"
         ),
     }
-    if pb.has_edv() and pb.e0 is not None and (pb.exo or pb.model != "bounded"):
+    if pb.has_edv() and pb.e0 is not None and (not pb.iss or pb.model != "bounded"):
         sup, _, _ = _param_limit(solver, prm, "e0", 1e-15, pb.a * 10.0, rounds=2, nbis=32)
-        what = "|e_dv(t0)| = |d_v(t0)|" if not pb.exo else "||e_d(t0)|| = ||d(t0)||"
+        what = observer_type(pb.kind).initial_error
         out["e0"] = {
             "current": pb.e0,
             "sup": sup,

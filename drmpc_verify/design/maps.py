@@ -378,7 +378,7 @@ def peak_map(
     Implements the transient term of Theorem 1 (2) against observer speed; every value is
     a :func:`~drmpc_verify.rigorous.transient.transient_peak` enclosure.
     """
-    if not scenario.observer.type.exosystem:
+    if not scenario.observer.type.applies("theorem1.2"):
         raise ScenarioError(
             "observer.type",
             scenario.observer.kind,
@@ -544,7 +544,7 @@ def eta_map(
     pb, _base = _problem_for(scenario, reading, free=True)
     rd = Reading(tightening=pb.tight, lambda_r=pb.lam, compensation=pb.comp)
     series: dict[str, np.ndarray] = {}
-    if not scenario.observer.type.exosystem:
+    if scenario.observer.type.applies("theorem1.1"):  # the scalar gain L1 of (15)
         speeds = np.asarray(
             list(L1s)
             if L1s is not None

@@ -125,16 +125,23 @@ class _Pb:
     const: dict[str, tuple[float, bool]] = field(default_factory=dict)  # id -> (nm, holds)
     comp: str = "held"  # ambiguity D: "held" adds the repaired conditions
 
+    def applies(self, cid: str) -> bool:
+        """Whether the observer's condition ``cid`` applies (:meth:`ObserverType.applies`)."""
+        return observer_type(self.kind).applies(cid)
+
     @property
-    def exo(self) -> bool:
-        """The observer estimates an exosystem state (18) (DOB (19)), not ``d_v`` itself."""
-        return observer_type(self.kind).exosystem
+    def iss(self) -> bool:
+        """Theorem 1 (1)'s model: the error is ISS in ``d_v'`` with the scalar gain ``L1`` (15).
+
+        Otherwise Theorem 1 (2)'s: the error decays from ``e_d(t0)`` with the peak (32).
+        """
+        return self.applies("theorem1.1")
 
     # ------------------------------------------------------------------ ids
     def design_ids(self) -> list[str]:
         """Ids of the certificate conditions that depend on a decision variable (or on eta)."""
         ids = ["lemma1.pq1", "lemma1.pq2", "lemma1.k1", "lemma1.k2", "lemma1.eq12"]
-        if not self.exo and self.D is not None:
+        if self.applies("observer.dob14_error_bound") and self.D is not None:
             ids.append("observer.dob14_error_bound")
         ids.append("lemma1.vr")
         if self.lam == "literal":
@@ -142,9 +149,9 @@ class _Pb:
         ids += ["lemma2.lipschitz", "eps_lt_r", "lemma3.1", "lemma3.2", "lemma4"]
         if self.held_offset_rate() is not None:
             ids += ["lemma3.1_held", "lemma3.2_held"]
-        if not self.exo:
+        if self.applies("theorem1.1"):
             ids.append("theorem1.1")
-        elif self.peak is not None:
+        elif self.applies("theorem1.2") and self.peak is not None:
             ids.append("theorem1.2")
         if self.has_edv():
             ids.append("observer.error_within_varrho")
@@ -155,7 +162,7 @@ class _Pb:
     def eta_ids(self) -> list[str]:
         """Conditions that do not depend on the design but on eta (evaluated by formula)."""
         out = ["assumption1"]
-        if self.exo:
+        if self.applies("assumption2"):
             out.append("assumption2")
         return out
 
@@ -182,9 +189,9 @@ class _Pb:
         ids += ["lemma2.lipschitz", "eps_lt_r", "lemma3.1", "lemma3.2", "lemma4"]
         if self.held_offset_rate() is not None:
             ids += ["lemma3.1_held", "lemma3.2_held"]
-        if not self.exo:
+        if self.applies("theorem1.1"):
             ids.append("theorem1.1")
-        elif self.peak is not None:
+        elif self.applies("theorem1.2") and self.peak is not None:
             ids.append("theorem1.2")
         if self.has_edv():
             ids.append("observer.error_within_varrho")
@@ -213,12 +220,14 @@ class _Pb:
         )
 
     def has_edv(self) -> bool:
-        if not self.exo:
+        """Whether the bound on ``|e_dv|`` is known (Theorem 1 (1): ``sup|d_v'|``; (2): ``e0``, the peak)."""
+        if self.iss:
             return self.D is not None
         return self.e0 is not None and self.Cnorm is not None and self.peak is not None
 
     def has_dhat(self) -> bool:
-        if not self.exo:
+        """Whether the bound on ``|dhat_v|`` (Remark 2) is known."""
+        if self.iss:
             return True
         return self.S is not None and self.has_edv()
 
@@ -239,7 +248,8 @@ class _Pb:
         return eta if self.S is None else np.maximum(eta, self.S)
 
     def edv(self, prm: Mapping[str, Any]) -> Any:
-        if not self.exo:
+        """Bound on ``|e_dv|``: ``max(e0, sup|d_v'|/L1)`` (15) or ``||C|| peak e0`` (22), (32)."""
+        if self.iss:
             L1 = prm["L1"]
             e0 = prm["e0"] if self.model != "bounded" else prm["eta"]
             if L1 is None or self.D is None:
@@ -248,7 +258,8 @@ class _Pb:
         return self.Cnorm * prm["peak"] * prm["e0"]
 
     def dhat(self, prm: Mapping[str, Any]) -> Any:
-        if not self.exo:
+        """Bound on ``|dhat_v|``: ``sup|d_v|`` (a low-pass of ``d_v``) or ``sup|d_v| + edv``."""
+        if self.iss:
             return self.S if self.S is not None else prm["eta"]
         return self.S + self.edv(prm)
 
@@ -343,7 +354,7 @@ class _Pb:
         if include_eta_ids:
             if self.S is not None:
                 ok &= _psi(eta / self.S) >= lev("assumption1")
-            if self.exo:
+            if self.applies("assumption2"):
                 if self.d0norm is not None and self.Cnorm is not None:
                     ok &= _psi(eta / (self.Cnorm * self.d0norm)) >= lev("assumption2")
                 else:
@@ -353,7 +364,7 @@ class _Pb:
         # ---- L1 (fixed gain) of DOB (14)
         L1 = prm["L1"]
         if (
-            not self.exo
+            self.applies("observer.dob14_error_bound")
             and self.D is not None
             and L1 is not None
             and on("observer.dob14_error_bound")
@@ -368,9 +379,9 @@ class _Pb:
         vcap = al0 / al1
         # ---- lower bounds on varrho
         eta_u = self.eta_used(eta)
-        if not self.exo and on("theorem1.1"):
+        if self.applies("theorem1.1") and on("theorem1.1"):
             vlo = np.maximum(vlo, rr("theorem1.1")[0] * eta_u)
-        if self.exo and self.peak is not None and on("theorem1.2"):
+        if self.applies("theorem1.2") and self.peak is not None and on("theorem1.2"):
             vlo = np.maximum(vlo, rr("theorem1.2")[0] * eta_u * prm["peak"])
         if self.has_edv() and on("observer.error_within_varrho"):
             vlo = np.maximum(vlo, rr("observer.error_within_varrho")[0] * self.edv(prm))
@@ -558,7 +569,7 @@ class _Pb:
             h.append(p * k * k - k + q)
         lam12 = 2.0 * max(h)
         out["lemma1.eq12"] = (-1.0 if lam12 > 0 else (1.0 if lam12 < 0 else 0.0), lam12 < 0)
-        if not self.exo and self.D is not None:
+        if self.applies("observer.dob14_error_bound") and self.D is not None:
             L1 = prm["L1"]
             lhs = 0.0 if L1 is None else self.D / L1
             put("observer.dob14_error_bound", lhs, eta, eta - lhs, False)
@@ -569,7 +580,7 @@ class _Pb:
         out.update(float_margins(fcx, self.table_ids(), v, e))
         if self.S is not None:
             put("assumption1", self.S, eta, eta - self.S, False)
-        if self.exo:
+        if self.applies("assumption2"):
             if self.d0norm is not None and self.Cnorm is not None:
                 put(
                     "assumption2",

@@ -57,14 +57,15 @@ def _build_pb(
         D = float(dist.rate_bound)  # type: ignore[arg-type]
     Cnorm = d0norm = None
     e0: float | None
-    if not observer_type(kind).exosystem:
+    ot = observer_type(kind)
+    if ot.applies("theorem1.1"):  # (15): |e_dv(t0)| = |d_v(t0)|
         if dist.model == "harmonic":
             e0 = _harmonic_at0(sc)
         elif dist.model == "constant":
             e0 = abs(float(dist.value))  # type: ignore[arg-type]
         else:
             e0 = float(dist.eta)
-    else:
+    else:  # (22): ||e_d(t0)|| = ||d(t0)||
         Cnorm = float(np.linalg.norm(np.asarray(sc.observer.C, dtype=float))) * (1 + 4e-16)
         d0norm = _q_upper(base, "exosystem_state_norm")
         e0 = d0norm
@@ -87,9 +88,9 @@ def _build_pb(
     kf2 = sc.terminal.k2 if ("k2" in fixed or "terminal" in fixed) else None
     kb = (bounds.get("k1"), bounds.get("k2"))
     L1 = None
-    if not observer_type(kind).exosystem and not observer_free:
+    if ot.applies("theorem1.1") and not observer_free:
         L1 = float(sc.observer.L1)  # type: ignore[arg-type]
-    peak = _q_upper(base, "transient_peak") if observer_type(kind).exosystem else None
+    peak = _q_upper(base, "transient_peak") if ot.applies("theorem1.2") else None
     v_fixed = e_fixed = None
     if "varrho" in fixed:
         if sc.varrho is None:

@@ -290,7 +290,8 @@ def design(
     sweep: list[dict[str, Any]] = []
     chosen: ObserverCandidate | None = None
     observer_problem = None
-    if observer_type(kind).exosystem and obs_free:
+    ot = observer_type(kind)
+    if ot.applies("theorem1.2") and obs_free:
         if observer_method in ("place", "both"):
             pc, sweep = place_search(sc0, min_decay=min_decay, progress=prog)
             cands += pc
@@ -327,7 +328,7 @@ def design(
     t_last = stages[-1][0] if stages else sol.t
     L1 = None
     l1_note = ""
-    if not observer_type(kind).exosystem:
+    if ot.applies("theorem1.1"):
         if obs_free:
             L1, l1_note = _l1_choice(pb, sc0, sol, t_last, prm)
         else:
@@ -344,7 +345,7 @@ def design(
     if "weights" not in fx:
         ch["weights.P"] = list(sol.P)
         ch["weights.Q"] = list(sol.Q)
-    if not observer_type(kind).exosystem:
+    if ot.applies("theorem1.1"):
         ch["observer.L1"] = L1
     elif chosen is not None:
         ch["observer.L"] = list(chosen.L)
@@ -391,7 +392,7 @@ def design(
         "varrho": sc0.varrho,
         "eps": sc0.eps,
     }
-    if not observer_type(kind).exosystem:
+    if ot.applies("theorem1.1"):
         values["L1"] = L1
         old["L1"] = sc0.observer.L1
     else:
@@ -417,7 +418,7 @@ def design(
         "values": old,
     }
     tp = None
-    if observer_type(kind).exosystem:
+    if ot.applies("theorem1.2"):
         from drmpc_verify.paper.observers import design_observer
         from drmpc_verify.rigorous.transient import transient_peak
 

@@ -293,9 +293,9 @@ def _eta_floor(pb: _Pb) -> float:
     lo = 1e-12 * pb.a
     if pb.S is not None:
         lo = max(lo, pb.S)
-    if pb.exo and pb.d0norm is not None and pb.Cnorm is not None:
+    if pb.applies("assumption2") and pb.d0norm is not None and pb.Cnorm is not None:
         lo = max(lo, pb.Cnorm * pb.d0norm * (1 + 1e-15))
-    if not pb.exo and pb.L1 is not None and pb.D:
+    if pb.applies("observer.dob14_error_bound") and pb.L1 is not None and pb.D:
         lo = max(lo, pb.D / pb.L1)
     return lo * (1 + 1e-12)
 

@@ -77,7 +77,8 @@ def _certified(
 
     obs = claim.observers
     if not harmonic_certifiable():
-        obs = tuple(o for o in obs if not observer_type(o).exosystem) or obs
+        # an observer whose certificate needs Assumption 2 needs a harmonic disturbance
+        obs = tuple(o for o in obs if not observer_type(o).applies("assumption2")) or obs
     opts: dict[str, Any] = dict(
         observers=obs,
         disturbance_models=claim.disturbance_models,

@@ -412,7 +412,7 @@ def _eval_iss(sc: Scenario, claim: Claim) -> Outcome:
     V = rep.series["V"]
     D = rate_sup_upper(sc)
     ot = sc.observer.type
-    if D is None or ot.exosystem:  # Theorem 2 (1): an observer of d_v itself, ISS in d_v'
+    if D is None or not ot.applies("theorem1.1"):  # Theorem 2 (1): an observer ISS in d_v'
         return Outcome(
             claim=claim.name,
             margin=math.nan,

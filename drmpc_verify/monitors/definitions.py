@@ -353,7 +353,7 @@ def _observer_bounds(c: MonitorContext) -> list[MonitorTrace]:
     delta = sc.horizon.delta
     e0 = float(run.e_dv[0])
     max_edv = run.max_edv[: c.K]
-    if not obs.type.exosystem:  # DOB (14): (15) is ISS in d_v'
+    if obs.type.applies("theorem1.1"):  # DOB (14): (15) is ISS in d_v'
         D = rate_sup_upper(sc)
         if D is None:
             return out

@@ -182,14 +182,14 @@ def sec6_claims(
     obs = {n: (sc, res, sec6_observations(res, sc)) for n, (sc, res) in drmpc_runs.items()}
     rows: list[dict[str, Any]] = []
     for n, (sc, _, o) in obs.items():
-        if not sc.observer.type.exosystem:  # DOB (14): Figs. 3-5; DOB (19): Figs. 6-8
+        if sc.observer.type.applies("theorem1.1"):  # DOB (14): Figs. 3-5; DOB (19): Figs. 6-8
             rows += [_fig3_row(n, sc, o), *_interval_rows(n, o, "Fig. 4"), _fig5_row(n, o)]
         else:
             rows += [_fig6_row(n, o), *_interval_rows(n, o, "Fig. 7"), _fig8_row(n, sc, o)]
     if baselines:
         names = list(obs)
         ref = reference_run or next(
-            (n for n in reversed(names) if obs[n][0].observer.type.exosystem), names[-1]
+            (n for n in reversed(names) if obs[n][0].observer.type.applies("theorem1.2")), names[-1]
         )
         rows.append(_baselines_row(ref, obs[ref], baselines))
     return rows

@@ -54,7 +54,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from drmpc_verify.paper.observers import design_observer, observer_type
+from drmpc_verify.paper.observers import ObserverDesign, design_observer, observer_type
 from drmpc_verify.sim import steps
 from drmpc_verify.sim.assemble import assemble
 
@@ -143,19 +143,11 @@ class DiscreteDob:
         from scipy.linalg import expm
 
         d = design_observer(scenario.observer)
+        self.design, self.type = d, d.type
         self.rho = scenario.robot.rho
         self.kind = d.kind
         self.h, self.method = float(h), method
-        if not d.type.exosystem:
-            self.L = np.array([float(d.L1)])  # type: ignore[arg-type]
-            self.C = np.array([1.0])
-            self.A = np.array([[-float(d.L1)]])  # type: ignore[arg-type]
-            self.W = np.zeros((1, 1))
-        else:
-            self.L = np.asarray(d.L, dtype=float)
-            self.C = np.asarray(d.C, dtype=float)
-            self.W = np.asarray(d.W, dtype=float)
-            self.A = self.W - np.outer(self.L, self.C)
+        self.A = np.asarray(d.type.error_matrix(d), dtype=float)  # -l B2: (15) or (22)
         n = self.A.shape[0]
         M = np.zeros((2 * n, 2 * n))
         M[:n, :n] = self.A
@@ -169,27 +161,21 @@ class DiscreteDob:
         return y[0] * c + y[1] * s, np.array([c, s, y[1] * c - y[0] * s]), c, s
 
     def init(self, y: np.ndarray) -> None:
+        """``z(t0) = -q(y(t0))`` (Algorithm 1, step 1)."""
         sig, *_ = self._terms(y)
-        self.z = -self.L * sig
+        self.z = np.asarray(self.type.initial_state(self.design, sig), dtype=float)
 
     def estimate(self, y: np.ndarray) -> float:
+        """``dhat_v = C (z + q(y))`` at the measured pose ``y``."""
         sig, *_ = self._terms(y)
-        return float(self.C @ (self.z + self.L * sig))
+        return float(self.type.estimate(self.design, self.z, sig))
 
     def f(self, z: np.ndarray, y: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Right-hand side of (14) / (19) at the measured pose ``y`` and the input ``u``."""
         sig, grad, c, s = self._terms(y)
         b1u = np.array([c * u[0] - self.rho * s * u[1], s * u[0] + self.rho * c * u[1], u[1]])
         b2 = np.array([c, s, 0.0])
-        q = self.L * sig
-        ell = np.outer(self.L, grad)
-        if not observer_type(self.kind).exosystem:
-            return -ell @ (b2 * (q + z) + b1u)
-        return (
-            (self.W - np.outer(ell @ b2, self.C)) @ z
-            + self.W @ q
-            - ell @ (b2 * float(self.C @ q) + b1u)
-        )
+        return np.atleast_1d(self.type.rhs(self.design, z, sig, grad, b2, b1u))
 
     def advance(self, y: np.ndarray, u: np.ndarray) -> None:
         if self.method == "euler":
@@ -232,8 +218,18 @@ def _build_segment(kind, L1, L, W, C, rho, M, continuous) -> tuple[Any, int]:  #
 
     from drmpc_verify.mpc.compile import compile_function
 
-    exo = observer_type(kind).exosystem
-    nz = (len(L) if exo else 1) if continuous else 0
+    ot = observer_type(kind)
+    design = ObserverDesign(  # the observer as the cache key holds it
+        kind=kind,
+        L1=L1,
+        W=None if W is None else np.array(W, dtype=float),
+        C=None if C is None else np.array(C, dtype=float),
+        L=None if L is None else np.array(L, dtype=float),
+        gain_source="cache key",
+        requested_poles=(),
+        achieved_poles=(),
+    )
+    nz = ot.state_size(design) if continuous else 0
     n = 3 + nz + 1
     Xs = ca.SX.sym("X", n)
     u = ca.SX.sym("u", 2)
@@ -250,9 +246,7 @@ def _build_segment(kind, L1, L, W, C, rho, M, continuous) -> tuple[Any, int]:  #
         if not continuous:
             return dh
         sig, _ = terms(X[:3] + nv)
-        if not exo:
-            return X[3] + L1 * sig
-        return ca.mtimes(ca.DM(list(C)).T, X[3 : 3 + nz] + ca.DM(list(L)) * sig)
+        return ot.casadi_estimate(design, X[3 : 3 + nz], sig)
 
     def rhs(X: Any, dd: Any) -> Any:
         xi = X[:3]
@@ -266,19 +260,7 @@ def _build_segment(kind, L1, L, W, C, rho, M, continuous) -> tuple[Any, int]:  #
             sig, grad = terms(y)
             b1u = ca.vertcat(cy * v - rho * sy * w, sy * v + rho * cy * w, w)
             b2 = ca.vertcat(cy, sy, 0)
-            if not exo:
-                q = L1 * sig
-                parts.append(-L1 * ca.mtimes(grad, b2 * (q + X[3]) + b1u))
-            else:
-                Lm, Wm, Cm = ca.DM(list(L)), ca.DM([list(r) for r in W]), ca.DM(list(C)).T
-                q = Lm * sig
-                ell = ca.mtimes(Lm, grad)
-                z = X[3 : 3 + nz]
-                parts.append(
-                    ca.mtimes(Wm - ca.mtimes(ca.mtimes(ell, b2), Cm), z)
-                    + ca.mtimes(Wm, q)
-                    - ca.mtimes(ell, b2 * ca.mtimes(Cm, q) + b1u)
-                )
+            parts.append(ot.casadi_rhs(design, X[3 : 3 + nz], sig, grad, b2, b1u))
         parts.append(ca.fabs(dd - dhat_of(X)))
         return ca.vertcat(*parts)
 
@@ -372,8 +354,7 @@ class _EffectsLoop:
         y0 = self.measure(self.X[:3], 0.0)
         if self.continuous:
             sig0 = y0[0] * math.cos(y0[2]) + y0[1] * math.sin(y0[2])
-            L = np.asarray(self.obs.L) if self.obs.type.exosystem else float(self.obs.L1)  # type: ignore[arg-type]
-            self.X[3 : 3 + self.nzc] = -L * sig0
+            self.X[3 : 3 + self.nzc] = self.obs.type.initial_state(self.obs, sig0)
         else:
             self.dob.init(y0)  # type: ignore[union-attr]
         self.dh_held = 0.0  # a sampled DOB's current estimate
@@ -396,9 +377,7 @@ class _EffectsLoop:
         X, obs = self.X, self.obs
         y = X[:3] + self.measure.noise(tt)
         sg = y[0] * math.cos(y[2]) + y[1] * math.sin(y[2])
-        if not obs.type.exosystem:
-            return float(X[3] + float(obs.L1) * sg)  # type: ignore[arg-type]
-        return float(np.asarray(obs.C) @ (X[3 : 3 + self.nzc] + np.asarray(obs.L) * sg))
+        return float(obs.type.estimate(obs, X[3 : 3 + self.nzc], sg))
 
     def dob_sample(self, tt: float) -> None:
         """A sample of the discrete DOB at ``tt``: its estimate, then its update."""

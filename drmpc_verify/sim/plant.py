@@ -215,11 +215,10 @@ def build_plant(
     step, how = compile_function(step, enable=compile)
     dhat_fun = ca.Function("dhat", [X], [dhat_of(X)])
     dhat_vec_fun = None
-    if ot.exosystem:  # the estimate of the exosystem state, dhat = z2 + q2(xi) (19), (21)
-        sig_X, _ = _obs_terms(X[:3], None, ca)
-        dhat_vec_fun = ca.Function(
-            "dhat_vec", [X], [X[3 : 3 + nz] + ca.DM(np.asarray(design.L)) * sig_X]
-        )
+    sig_X, _ = _obs_terms(X[:3], None, ca)
+    dhat_vec = ot.casadi_state_estimate(design, X[3 : 3 + nz], sig_X)
+    if dhat_vec is not None:  # the estimate of the exosystem state, dhat = z2 + q2(xi) (19), (21)
+        dhat_vec_fun = ca.Function("dhat_vec", [X], [dhat_vec])
 
     def init_z(xi0: Any) -> np.ndarray:
         xi0 = np.asarray(xi0, dtype=float)

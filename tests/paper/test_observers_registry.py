@@ -40,7 +40,14 @@ def _designs():
 def test_registry_lists_both_paper_observers_in_order():
     assert observer_names() == ["dob14", "dob19"]
     assert [t.name for t in observer_types()] == observer_names()
-    assert observer_type("dob19").exosystem and not observer_type("dob14").exosystem
+    # the case of Theorem 1 each one declares, and the readings of (30) it supports
+    assert observer_type("dob14").applies("theorem1.1")
+    assert not observer_type("dob14").applies("theorem1.2")
+    assert observer_type("dob19").applies("theorem1.2") and observer_type("dob19").applies(
+        "assumption2"
+    )
+    assert "predictive" in observer_type("dob19").compensations
+    assert "predictive" not in observer_type("dob14").compensations
 
 
 def test_unknown_name_lists_what_is_available():
@@ -92,7 +99,7 @@ def test_rhs_matches_the_paper_and_casadi(design):
         b2 = np.array([c, s, 0.0])
         b1u = B1(xi[2], rho) @ u
         got = np.atleast_1d(ot.rhs(design, z, sig, grad, b2, b1u))
-        if ot.exosystem:
+        if design.W is not None:  # an exosystem (18)
             ref = dob19_rhs(z, xi, u, design.W, design.L, design.C, rho)
         else:
             ref = np.array([dob14_rhs(float(z[0]), xi, u, float(design.L1), rho)])
@@ -182,3 +189,66 @@ def test_disturbance_class_of_each_observer():
     assert o14.type.disturbance_in_class(o14, const) is True
     assert o19.type.disturbance_in_class(o19, const) is None
     assert o14.type.disturbance_in_class(o14, p14.disturbance) is None
+
+
+# --------------------------------------------------------------------------- a third observer
+@pytest.fixture
+def toy_observer():
+    """A DOB (14) variant registered by this test only (one class plus ``@register``)."""
+    from drmpc_verify.paper.observers import Dob14
+    from drmpc_verify.paper.observers import registry as reg
+
+    @register
+    class ToyDob14(Dob14):
+        """DOB (14) under another name: nothing outside the registry may need to know it."""
+
+        name = "toy14"
+        title = "toy DOB (14)"
+
+    try:
+        yield ToyDob14
+    finally:
+        del reg._TYPES["toy14"]
+
+
+def _as_toy(sc: Scenario) -> Scenario:
+    d = sc.to_dict()
+    d["observer"]["type"] = "toy14"
+    return Scenario.from_dict(d)
+
+
+def _renamed(obj, old: str, new: str):
+    """``obj`` (JSON-safe) with every string ``old`` replaced by ``new``."""
+    import json
+
+    return json.loads(json.dumps(obj).replace(old, new))
+
+
+def test_a_registered_third_observer_flows_through_certify(toy_observer):
+    from drmpc_verify.certify.certificate import certify
+
+    sc = preset("paper-dob14")
+    toy = _as_toy(sc)
+    assert "toy14" in observer_names() and toy.observer.type.title == "toy DOB (14)"
+    got = certify(toy).to_dict()
+    ref = certify(sc).to_dict()
+    assert got != ref  # it is the toy's certificate ...
+    # ... and, names aside, the same one as DOB (14)'s: every condition and quantity
+    got = _renamed(_renamed(got, "toy DOB (14)", "DOB (14)"), "toy14", "dob14")
+    assert got.pop("input_hash") != ref.pop("input_hash")  # a hash of the scenario it read
+    assert got == ref
+    with pytest.raises(ScenarioError):  # 'predictive' is not among its compensations
+        toy.with_reading(compensation="predictive")
+
+
+def test_a_registered_third_observer_flows_through_design(toy_observer):
+    from drmpc_verify.design.search import design
+    from drmpc_verify.scenario import Reading
+
+    rd = Reading(tightening="symmetric", lambda_r="tightened")
+    sc = preset("paper-dob14")
+    ref = design(sc, reading=rd, explain=False)
+    got = design(_as_toy(sc), reading=rd, explain=False)
+    assert got.scenario.observer.kind == "toy14"
+    assert got.design == ref.design and got.certificate_verdict == ref.certificate_verdict
+    assert got.min_normalized_margin == ref.min_normalized_margin

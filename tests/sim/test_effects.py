@@ -14,6 +14,7 @@ from scipy.linalg import expm
 
 from drmpc_verify.errors import ScenarioError
 from drmpc_verify.implementation import Implementation
+from drmpc_verify.paper.observers import exosystem_W, place_gain
 from drmpc_verify.scenario import Scenario, preset
 
 ca = pytest.importorskip("casadi")
@@ -246,7 +247,12 @@ def test_zoh_step_of_the_dob_solves_its_ode_with_pose_and_input_held():
         )
         np.testing.assert_allclose(dob.z, sol.y[:, -1], rtol=0, atol=ATOL_ZOH)
         # f is affine in z with the constant matrix of (15) / (22)
-        A = np.array([[-SC14.observer.L1]]) if sc is SC14 else dob.W - np.outer(dob.L, dob.C)
+        if sc is SC14:
+            A = np.array([[-SC14.observer.L1]])
+        else:  # W - L C of (22), from the exosystem (18) and the placed gain
+            o = sc.observer
+            L = place_gain(exosystem_W(o.frequencies), np.asarray(o.C), o.poles)
+            A = exosystem_W(o.frequencies) - np.outer(L, o.C)
         J = np.column_stack(
             [(dob.f(z0 + 1e-6 * e, y, u) - dob.f(z0, y, u)) / 1e-6 for e in np.eye(z0.size)]
         )

@@ -5,10 +5,14 @@ scenario table reads and writes (:meth:`ObserverType.parse`, :meth:`ObserverType
 how its gain is designed (:meth:`ObserverType.design`), its error dynamics ((15), (22):
 :meth:`ObserverType.error_matrix`), its right-hand side and estimate as the simulator
 integrates them (Algorithm 1: :meth:`ObserverType.initial_state`, :meth:`ObserverType.rhs`,
-:meth:`ObserverType.estimate`), the float error bound the monitors compare a run with
-(:meth:`ObserverType.error_bound`), and which certificate conditions apply to it
-(:attr:`ObserverType.conditions`).  Adding an observer is one file with a subclass plus
-``@register`` (see :mod:`.registry`); nothing else compares observer names.
+:meth:`ObserverType.estimate`, :meth:`ObserverType.casadi_state_estimate`), the float error
+bound the monitors compare a run with (:meth:`ObserverType.error_bound`), which certificate
+conditions apply to it (:attr:`ObserverType.conditions`, asked through
+:meth:`ObserverType.applies`: the case of Theorem 1, Assumption 2, ...), which readings of
+(30) it supports (:attr:`ObserverType.compensations`) and which scenario key holds the gain
+the design search chooses (:attr:`ObserverType.gain_key`).  Adding an observer is one file
+with a subclass plus ``@register`` (see :mod:`.registry`); nothing else compares observer
+names or asks which observer it is.
 """
 
 from __future__ import annotations
@@ -122,20 +126,40 @@ class ObserverType(abc.ABC):
         The equation that defines it (``"(14)"``), the reference of its table errors.
     keys : frozenset of str
         The keys its ``[observer]`` table may hold besides ``type``.
-    exosystem : bool
-        Whether it estimates the state ``d`` of an exosystem (18) (then ``frequencies``
-        and ``C`` are set and Assumption 2 applies) rather than ``d_v`` directly.
     conditions : tuple of str
-        Ids of the observer-specific certificate conditions that apply to it
-        (``"theorem1.1"`` or ``"theorem1.2"``, ``"assumption2"``, ...).
+        Ids of the observer-specific certificate conditions that apply to it: the case of
+        Theorem 1 (``"theorem1.1"``: the error is ISS in ``d_v'`` with a scalar gain ``L1``,
+        as (15); ``"theorem1.2"``: it decays from ``e_d(t0)`` with the transient peak (32)),
+        ``"assumption2"`` (an exosystem state (18) generates the disturbance), ...
+    compensations : tuple of str
+        The readings of (30) it supports (``"predictive"`` needs an exosystem (18) to
+        extrapolate the estimate with, :meth:`casadi_state_estimate`).
+    gain_key : str
+        The ``[observer]`` key of the gain the design search chooses (``"L1"``, ``"L"``).
+    initial_error : str
+        How explanations name the initial estimation error and what it equals under
+        Algorithm 1 (``"|e_dv(t0)| = |d_v(t0)|"``).
     """
 
     name: ClassVar[str]
     title: ClassVar[str]
     equation: ClassVar[str]
     keys: ClassVar[frozenset[str]]
-    exosystem: ClassVar[bool]
     conditions: ClassVar[tuple[str, ...]]
+    compensations: ClassVar[tuple[str, ...]] = ("held", "continuous")
+    gain_key: ClassVar[str]
+    initial_error: ClassVar[str]
+
+    def applies(self, condition: str) -> bool:
+        """Whether the certificate condition ``condition`` (an id of :attr:`conditions`) applies.
+
+        The one question code outside the registry asks about an observer's theory: e.g.
+        ``applies("theorem1.1")`` selects the float/arb model of Theorem 1 (1) (error ISS in
+        ``d_v'``, bound ``max(|e_dv(t0)|, sup|d_v'|/L1)``), ``applies("theorem1.2")`` that of
+        Theorem 1 (2) (transient peak of the error matrix), ``applies("assumption2")`` the
+        exosystem-state bound.
+        """
+        return condition in self.conditions
 
     # ------------------------------------------------------------------ scenario table
     @abc.abstractmethod
@@ -199,6 +223,14 @@ class ObserverType(abc.ABC):
     @abc.abstractmethod
     def casadi_estimate(self, design: ObserverDesign, z: Any, sig: Any) -> Any:
         """:meth:`estimate` on CasADi symbols."""
+
+    def casadi_state_estimate(self, design: ObserverDesign, z: Any, sig: Any) -> Any:
+        """The estimate of the exosystem state ``dhat = z + q(xi)`` on CasADi symbols, or None.
+
+        The ``"predictive"`` reading of (30) extrapolates it with (18); the default (an
+        observer of ``d_v`` itself) has none.
+        """
+        return None
 
     # ------------------------------------------------------------------ bounds
     @abc.abstractmethod

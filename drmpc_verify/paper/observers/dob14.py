@@ -30,8 +30,10 @@ class Dob14(ObserverType):
     title = "DOB (14)"
     equation = "(14)"
     keys = frozenset({"L1"})
-    exosystem = False
     conditions = ("observer.dob14_error_bound", "theorem1.1")
+    compensations = ("held", "continuous")
+    gain_key = "L1"
+    initial_error = "|e_dv(t0)| = |d_v(t0)|"
 
     def parse(self, t: dict[str, Any], path: str) -> Observer:
         L1 = v.number(t, "L1", path, positive=True, ref="(16), Proposition 1")

@@ -55,8 +55,10 @@ class Dob19(ObserverType):
     title = "DOB (19)"
     equation = "(19)"
     keys = frozenset({"frequencies", "C", "poles", "L", "printed_L"})
-    exosystem = True
     conditions = ("observer.detectable", "assumption2", "theorem1.2")
+    compensations = ("held", "continuous", "predictive")
+    gain_key = "L"
+    initial_error = "||e_d(t0)|| = ||d(t0)||"
 
     def parse(self, t: dict[str, Any], path: str) -> Observer:
         freqs = v.vector(t, "frequencies", path, positive=True, ref="(18)")
@@ -195,6 +197,12 @@ class Dob19(ObserverType):
         L = ca.DM(np.asarray(design.L))
         C = ca.DM(np.asarray(design.C)).T
         return ca.mtimes(C, z + L * sig)
+
+    def casadi_state_estimate(self, design: ObserverDesign, z: Any, sig: Any) -> Any:
+        """``dhat = z2 + q2(xi)`` (19), (21): the estimate of the exosystem state (18)."""
+        import casadi as ca
+
+        return z + ca.DM(np.asarray(design.L)) * sig
 
     def error_bound(self, design: ObserverDesign, t: Any, e0: float, rate_sup: float) -> Any:
         return dob19_transient_bound(t, self.error_matrix(design), np.asarray(design.C), e0)

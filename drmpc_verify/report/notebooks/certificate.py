@@ -473,7 +473,7 @@ TRANSIENT = {}
 for name, sc in SCENARIOS.items():
     c = next(iter(CERTS[name].values()))
     q = c.analysis.quantities
-    if not sc.observer.type.exosystem:
+    if sc.observer.type.applies("theorem1.1"):
         eb = q.get("estimation_error_bound")
         display(
             md(

@@ -73,7 +73,7 @@ if LAYER_OK:
     from drmpc_verify.design.search import design, eta_map, peak_map, plot_eta_map, plot_peak_map
 
     for name, sc in SCENARIOS.items():
-        if not sc.observer.type.exosystem:
+        if sc.observer.type.applies("theorem1.1"):
             display(
                 md(
                     f"`{name}` uses DOB (14): its error system (15) is scalar, "
@@ -181,12 +181,12 @@ if LAYER_OK:
         ETA[name] = {}
         for ax, rd in zip(axes[0], ETA_READINGS, strict=True):
             kw = {"peaks": PEAKS[name]} if name in PEAKS else {}
-            if not sc.observer.type.exosystem:
+            if sc.observer.type.applies("theorem1.1"):
                 kw["L1s"] = float(sc.observer.L1) * np.geomspace(1 / 32, 8, 5 if QUICK else 21)
             em = eta_map(sc, reading=rd, **kw)
             ETA[name][rl(rd)] = em
             plot_eta_map(em, ax=ax)
-            if not sc.observer.type.exosystem:
+            if sc.observer.type.applies("theorem1.1"):
                 ax.axvline(
                     sc.observer.L1, color="k", lw=0.8, label=f"paper's L1 = {sc.observer.L1:g}"
                 )
@@ -221,14 +221,12 @@ if LAYER_OK:
 
     for name, sc in SCENARIOS.items():
         own = certify(sc).analysis
-        keys = ["k1", "k2", "L1" if not sc.observer.type.exosystem else "L", "varrho", "eps"]
+        gk = sc.observer.type.gain_key  # "L1" (DOB (14)) or "L" (DOB (19))
+        keys = ["k1", "k2", gk, "varrho", "eps"]
         paper = {
             "k1": sc.terminal.k1,
             "k2": sc.terminal.k2,
-            "L1": sc.observer.L1,
-            "L": list(own.quantities["observer_gain"].value)
-            if sc.observer.type.exosystem
-            else None,
+            gk: own.quantities["observer_gain"].value,
             "varrho": own.varrho,
             "eps": own.eps,
         }

@@ -67,7 +67,7 @@ if LAYER_OK:
         dur = float(DURATION) if DURATION else sc.simulation.duration
         RUNS[name] = (sc, cached_simulate(sc, CACHE_DIR, controller="drmpc", duration=dur))
     base_name = next(
-        (n for n in reversed(list(SCENARIOS)) if SCENARIOS[n].observer.type.exosystem),
+        (n for n in reversed(list(SCENARIOS)) if SCENARIOS[n].observer.type.applies("theorem1.2")),
         list(SCENARIOS)[-1],
     )
     base_sc, base_run = RUNS[base_name]
@@ -176,7 +176,7 @@ if LAYER_OK:
         axes[1].semilogy(
             r.t, np.where(e_abs > 0, e_abs, np.nan), color=f"C{k}", lw=1, label=f"|e_dv|, {lab}"
         )
-        if not sc.observer.type.exosystem and sc.disturbance.model == "harmonic":
+        if sc.observer.type.applies("theorem1.1") and sc.disturbance.model == "harmonic":
             from drmpc_verify.report.build import sampled_rate_sup
 
             lvl = sampled_rate_sup(sc) / sc.observer.L1
