@@ -154,13 +154,25 @@ class ReportResult:
 
     @property
     def line(self) -> str:
+        """The notebook's one-line summary (its ``summary["line"]``), or a note that it emitted none."""
         return str(self.summary.get("line", "(the notebook emitted no summary)"))
 
     @property
     def status(self) -> str:
+        """The notebook's status (``summary["status"]``): ``"complete"`` unless it says otherwise
+        (e.g. ``"layer-missing"``).
+        """
         return str(self.summary.get("status", "complete"))
 
     def to_dict(self) -> dict[str, Any]:
+        """The report's entry as a JSON-safe dictionary (for the build's ``index.json``).
+
+        Returns
+        -------
+        dict
+            ``name``, ``title``, the HTML file's name, ``summary``, ``seconds`` (rounded to ms),
+            ``cells`` and ``figures``.
+        """
         return {
             "name": self.name,
             "title": self.title,
@@ -185,12 +197,36 @@ class ReportBuild:
     parameters: dict[str, Any] = field(default_factory=dict)
 
     def report(self, name: str) -> ReportResult:
+        """The report built from the notebook ``name``.
+
+        Parameters
+        ----------
+        name : str
+            A notebook name (:func:`notebook_names`).
+
+        Returns
+        -------
+        ReportResult
+
+        Raises
+        ------
+        KeyError
+            If no report of that name was built.
+        """
         for r in self.reports:
             if r.name == name:
                 return r
         raise KeyError(name)
 
     def to_dict(self) -> dict[str, Any]:
+        """The build as a JSON-safe dictionary.
+
+        Returns
+        -------
+        dict
+            ``source``, ``quick``, ``seconds``, ``parameters`` and each report's
+            :meth:`ReportResult.to_dict`.
+        """
         return {
             "source": self.source,
             "quick": self.quick,
@@ -211,7 +247,19 @@ def default_notebooks_dir() -> Path:
 
 
 def notebook_names(notebooks_dir: str | Path | None = None) -> list[str]:
-    """Names of the notebooks in build order: the known ones first, then any others found."""
+    """Names of the notebooks in build order: the known ones first, then any others found.
+
+    Parameters
+    ----------
+    notebooks_dir : str or Path, optional
+        Folder of jupytext percent-format notebooks (``*.py``; names starting with ``_`` or
+        ``.`` are skipped); default :func:`default_notebooks_dir`.
+
+    Returns
+    -------
+    list of str
+        Notebook stems, those of ``NOTEBOOKS`` first in its order.
+    """
     d = Path(notebooks_dir) if notebooks_dir is not None else default_notebooks_dir()
     found = sorted(p.stem for p in d.glob("*.py") if not p.name.startswith(("_", ".")))
     known = [n for n in NOTEBOOKS if n in found]
@@ -523,7 +571,17 @@ def _json_safe(x: Any) -> Any:
 
 
 def md(text: str):
-    """``IPython.display.Markdown`` of a string built from computed values (display it)."""
+    """``IPython.display.Markdown`` of a string built from computed values (display it).
+
+    Parameters
+    ----------
+    text : str
+        Markdown text (escape computed formulas with :func:`md_escape`).
+
+    Returns
+    -------
+    IPython.display.Markdown
+    """
     from IPython.display import Markdown
 
     return Markdown(text)
@@ -559,6 +617,17 @@ def md_escape(text: str) -> str:
     """Escape Markdown emphasis (``_``, ``*``) and ``|`` outside backtick code spans.
 
     Formulas such as ``p_rf(t_{k+1})`` then render as written instead of in italics.
+
+    Parameters
+    ----------
+    text : str
+        The text (anything else is converted with ``str``).
+
+    Returns
+    -------
+    str
+        With backslashes, ``_``, ``*`` and ``|`` escaped outside code spans, ``|`` inside them,
+        and an unbalanced backtick escaped.
     """
     parts = str(text).split("`")
     for i in range(0, len(parts), 2):  # even parts are outside code spans
@@ -581,6 +650,19 @@ def md_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     """A Markdown table; cells are formatted with :func:`fmt` and escaped with :func:`md_escape`.
 
     ``<br>`` in a cell is kept (a line break inside the cell).
+
+    Parameters
+    ----------
+    header : sequence of str
+        Column titles (used as given).
+    rows : sequence of sequence
+        The rows; strings are kept, other values formatted with :func:`fmt`; newlines become
+        spaces.
+
+    Returns
+    -------
+    str
+        The table, header and separator lines first.
     """
 
     def cell(v: Any) -> str:
@@ -664,9 +746,24 @@ def cached_simulate(scenario: Scenario, cache_dir: str | Path | None = None, **k
 
 
 def minmax_duration(duration: float, quick: bool) -> float:
-    """Simulated seconds of the min-max baseline: it solves a min over inputs of a max over
-    disturbance realisations at every step (about ten times slower than Problem 1), so the
-    reports run it over at most 2.5 s (quick) or 20 s (full)."""
+    """Simulated seconds of the min-max baseline [35].
+
+    It solves a min over inputs of a max over disturbance realisations at every step (about
+    ten times slower than Problem 1), so the reports run it over at most 2.5 s (quick) or
+    20 s (full).
+
+    Parameters
+    ----------
+    duration : float
+        The build's simulated duration (s).
+    quick : bool
+        Whether this is a quick build.
+
+    Returns
+    -------
+    float
+        ``min(duration, 2.5 if quick else 20.0)`` (s).
+    """
     return min(float(duration), 2.5 if quick else 20.0)
 
 

@@ -138,6 +138,17 @@ def sampled_rate_sup(scenario: Scenario) -> float | None:
 
     Used only to compare a run with the static error of (15) (``sup|d_v'|/L1``); the
     certificate encloses the same supremum rigorously.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario; only a harmonic disturbance (the form of (33)) gives a value.
+
+    Returns
+    -------
+    float or None
+        The largest sampled ``|d_v'|`` (m/s^2) over two periods of the slowest term (200001
+        points); ``0.0`` when every term is constant; ``None`` for a non-harmonic model.
     """
     import numpy as np
 
