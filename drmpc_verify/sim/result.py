@@ -131,6 +131,13 @@ class SimulationSummary:
         return {f.name: jsonable(getattr(self, f.name)) for f in fields(self)}
 
     def to_text(self) -> str:
+        """The summary as aligned ``name value`` lines (values as JSON), one per field.
+
+        Returns
+        -------
+        str
+            No trailing newline.
+        """
         d = self.to_dict()
         lines = [f"{k:42s} {json.dumps(v, allow_nan=False)}" for k, v in d.items()]
         return "\n".join(lines)
@@ -202,6 +209,9 @@ class SimulationResult:
 
     @property
     def steps(self) -> int:
+        """Number of sampling steps ``k`` simulated (rows of ``u_star``; the time grid ``t`` has one
+        more instant).
+        """
         return int(self.u_star.shape[0])
 
     # aliases under the names other modules look for (monitors, campaign)
@@ -237,6 +247,7 @@ class SimulationResult:
 
     @property
     def delta(self) -> float:
+        """Sampling period ``delta`` (s) of the run (from its scenario metadata)."""
         return float(self.metadata["scenario"]["horizon"]["delta"])
 
     # ------------------------------------------------------------------ summary
@@ -368,6 +379,15 @@ class SimulationResult:
         return df
 
     def to_bytes(self) -> bytes:
+        """The result as a compressed ``.npz`` archive in memory (what :meth:`save` writes).
+
+        Every array field, the implementation arrays (prefixed) and the metadata as one JSON
+        string; object arrays are stored as strings (no pickle).
+
+        Returns
+        -------
+        bytes
+        """
         buf = io.BytesIO()
         arrays: dict[str, Any] = {}
         for name in self.ARRAY_FIELDS:
@@ -390,6 +410,15 @@ class SimulationResult:
 
 def load_result(path: str | Path) -> SimulationResult:
     """Read a file written by :meth:`SimulationResult.save`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.npz`` file.
+
+    Returns
+    -------
+    SimulationResult
 
     Raises
     ------
