@@ -116,6 +116,10 @@ class Robot:
 
     @property
     def b(self) -> float:
+        """Angular-rate limit ``b = a / rho`` of the input set (2) (rad/s).
+
+        Always computed from ``a`` and ``rho`` (4.869 at Sec. VI's values; the paper prints
+        4.8598, kept as :attr:`printed_b` for the certificate's comparison)."""
         return self.a / self.rho
 
 
@@ -209,6 +213,9 @@ class Horizon:
 
     @property
     def N(self) -> int:
+        """Number of steps ``N = T / delta`` of Problem 1 (rounded to the nearest integer); 80 in
+        Sec. VI.
+        """
         return int(round(self.T / self.delta))
 
 
@@ -684,7 +691,23 @@ def preset_names(*, experiments: bool = False) -> list[str]:
 
 def preset(name: str) -> Scenario:
     """Return a built-in preset: ``paper-dob14``, ``paper-dob19``, ``paper-experiment-dob14``
-    or ``paper-experiment-dob19``."""
+    or ``paper-experiment-dob19``.
+
+    Parameters
+    ----------
+    name : str
+        The preset's name (:func:`preset_names` with ``experiments=True`` lists them).
+
+    Returns
+    -------
+    Scenario
+        A fresh, validated scenario (its tables are copied).
+
+    Raises
+    ------
+    ScenarioError
+        If ``name`` is not a preset.
+    """
     table = PRESETS.get(name) or EXPERIMENT_PRESETS.get(name)
     if table is None:
         raise ScenarioError("preset", name, f"one of {preset_names(experiments=True)}")
@@ -693,6 +716,16 @@ def preset(name: str) -> Scenario:
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario TOML file (``"-"``: standard input).
+
+    Parameters
+    ----------
+    path : str or Path
+        The scenario TOML file, or ``"-"`` for standard input.
+
+    Returns
+    -------
+    Scenario
+        Validated.
 
     Raises
     ------
