@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from drmpc_verify.monitors.bounds import bound_49
+from drmpc_verify.monitors.bounds import _q2, bound_49
 from drmpc_verify.monitors.candidate import candidates_31
 from drmpc_verify.monitors.nominal import (
     _ref_components,
@@ -128,10 +128,8 @@ def build_context(
     sc: Scenario,
     run: RunData,
     *,
-    varrho: float,
-    eps: float,
-    r: float,
-    q2: float,
+    varrho: float | None,
+    eps: float | None,
     q_reading: str,
     tol: Tolerances,
     substeps: int,
@@ -139,106 +137,54 @@ def build_context(
     ocp: Any = None,
     signal: Any = None,
 ) -> MonitorContext:
-    """Compute every quantity of the monitors over the whole run (see the module docstring)."""
-    from drmpc_verify.paper.terminal import tightened_index
+    """Compute every quantity of the monitors over the whole run (see the module docstring).
 
-    a, rho = sc.robot.a, sc.robot.rho
-    T, delta, N = sc.horizon.T, sc.horizon.delta, sc.horizon.N
+    ``varrho`` and ``eps`` default to the run's (:func:`drmpc_verify.certify.constants.problem1_constants`
+    gives ``r``); ``q_reading`` is the reading of ``q`` in (44)-(49).
+    """
+    from drmpc_verify.certify.constants import problem1_constants
+
+    pc = problem1_constants(
+        sc, varrho=run.varrho if varrho is None else varrho, eps=run.eps if eps is None else eps
+    )
+    q2 = _q2(sc.weights.Q, q_reading)
+    delta, N = sc.horizon.delta, sc.horizon.N
     K = int(run.u_opt.shape[0])
     t = np.asarray(run.t[:K], dtype=float)
     tn = t + delta
     u_opt = np.asarray(run.u_opt, dtype=float).reshape(K, N, 2)
     ok = np.asarray(run.success[:K], dtype=bool) & np.isfinite(u_opt).all(axis=(1, 2))
     idx = np.flatnonzero(ok)
-    nan = np.full(K, np.nan)
+    steps = _Steps(K=K, idx=idx, t=t, tn=tn, U=u_opt[idx])
     q: dict[str, np.ndarray] = {}
-
-    def scatter(vals: np.ndarray) -> np.ndarray:
-        out = nan.copy()
-        out[idx] = vals
-        return out
-
-    # --- exact costs of the recorded optima, and the quadrature error
-    U = u_opt[idx]
-    xs = rollout_zoh_batch(run.xi[idx], U, delta, rho)
-    ref_opt = reference_at_nodes(sc, t[idx], N)
-    st_opt = stage_cost_exact_batch(sc, xs, U, t[idx], ref_opt)
-    rx, ry, _ = _ref_components(sc, t[idx] + T)
-    xe = xs[:, -1]
-    c, s = np.cos(xe[:, 2]), np.sin(xe[:, 2])
-    dx, dy = rx - xe[:, 0], ry - xe[:, 1]
-    pTx, pTy = c * dx + s * dy, -s * dx + c * dy
-    q["V_exact"] = scatter(st_opt[:, 0].sum(axis=1) + 0.5 * (pTx * pTx + pTy * pTy))
-    q["stage_q0"] = scatter(st_opt[:, 1, 0])
-    p_end_opt = np.sqrt(pTx * pTx + pTy * pTy)
-    q["p_end_opt"] = scatter(p_end_opt)
-    q["quad_err"] = np.abs(run.V[:K] - q["V_exact"])
-
-    # --- candidates (31) at t_{k+1}, from the optimum at t_k
+    opt = _optimum_costs(sc, run, steps, q)
     cb = candidates_31(
         sc,
         run.xi[idx + 1],
         tn[idx],
-        U,
-        varrho=varrho,
-        eps=eps,
-        r=r,
+        steps.U,
+        varrho=pc.varrho,
+        eps=pc.eps,
+        r=pc.r,
         substeps=substeps,
         quadrature=str(quad_opts.get("quadrature", "simpson")),
         quadrature_substeps=int(quad_opts.get("substeps", 2)),
-        ref_tail=_tail_reference(sc, ref_opt, t, tn, idx) if N > 1 else None,
+        ref_tail=_tail_reference(sc, opt.ref, t, tn, idx) if N > 1 else None,
     )
-    q["c26"], q["c27"], q["c28"] = (
-        scatter(cb.margin_26),
-        scatter(cb.margin_27),
-        scatter(cb.margin_28),
-    )
-    q["p_kT"] = scatter(cb.p_at_kT)
-    q["p_end_c"] = scatter(cb.p_end)
-    q["J_cand"] = scatter(cb.cost)
-    q["J_zoh_q"] = scatter(cb.cost_zoh_quadrature)
-    # Delta V_1 and Delta V_2 of (43), exactly.  Delta V_1 as printed integrates the
-    # ||.||_Q^2 part only; the input part of the tail adds the (tiny) difference of
-    # ||u_rf||_P^2 through theta_rf, so that Delta V_1 + Delta V_2 + Delta V_3 is
-    # J(candidate) - V(t_k) exactly.
-    if N > 1:
-        q["dv1"] = scatter(cb.cost_tail[:, 0].sum(axis=1) - st_opt[:, 0, 1:].sum(axis=1))
-    else:
-        q["dv1"] = scatter(np.zeros(idx.size))
-    pk = cb.terminal_p_end
-    q["dv2"] = scatter(cb.terminal_cost + 0.5 * (pk * pk).sum(axis=1) - 0.5 * p_end_opt**2)
+    _candidate_quantities(q, cb, opt, steps)
     if ocp is not None:
-        _ocp_quantities(q, ocp, run, tn, idx, cb.u_zoh, nan)
-
-    # --- the mismatch the plant actually sees under (30): d_v(tau) - c_k with the held
+        _ocp_quantities(q, ocp, run, tn, idx, cb.u_zoh, np.full(K, np.nan))
+    # the mismatch the plant actually sees under (30): d_v(tau) - c_k with the held
     # compensation c_k = v*(t_k) - v_applied(t_k) (dhat_v(t_k) for drmpc, 0 without (30))
     held = u_opt[:, 0, 0] - np.asarray(run.u_applied, dtype=float)[:K].reshape(K, 2)[:, 0]
     q["I_zoh"] = zoh_mismatch(sc, t, held, delta, signal)
-
-    # --- Lemma 3: one-step deviation of the state from the prediction
-    d = run.xi[idx + 1] - xs[:, 1]
+    # Lemma 3: one-step deviation of the state from the prediction
+    d = run.xi[idx + 1] - opt.xs[:, 1]
     d[:, 2] = [math.remainder(x, 2 * math.pi) for x in d[:, 2].tolist()]
-    q["gap34"] = scatter(np.linalg.norm(d, axis=1))
+    q["gap34"] = steps.scatter(np.linalg.norm(d, axis=1))
     q["I_e"] = np.asarray(run.I_e[:K], dtype=float)
-
-    # --- value function
-    V = np.asarray(run.V[:K], dtype=float)
-    q["Vn"] = np.append(V[1:], np.nan) if K else np.zeros(0)  # V(t_{k+1})
-    q["dV"] = q["Vn"] - V
-    # (49) is derived for the continuous-time candidate (31); the OCP optimises over
-    # piecewise-constant inputs with a quadrature of (10).  Its best guarantee is
-    # V(t_{k+1}) <= J_OCP(ZOH form of (31)), which exceeds J((31)) by the discretisation gap.
-    q["zoh_gap"] = np.fmax(q["J_zoh_q"] - q["J_cand"], 0.0)
-    q["tol49"] = q["zoh_gap"] + q["quad_err"] + tol.value_atol + tol.value_rtol * np.abs(V)
-    kw = {"a": a, "T": T, "delta": delta, "eps": eps, "r": r, "q2": q2}
-    q["rhs49"] = bound_49(q["I_e"], q["stage_q0"], **kw)
-    q["rhs49_zoh"] = bound_49(q["I_zoh"], q["stage_q0"], **kw)
-
-    # --- inputs
-    ua = np.asarray(run.u_applied, dtype=float)[:K].reshape(K, 2)
-    q["idx_applied"] = np.abs(ua[:, 0]) / a + np.abs(ua[:, 1]) / (a / rho)
-    u0 = u_opt[:, 0, :]
-    q["idx26"] = np.where(ok, tightened_index(u0, a, rho, varrho, sc.reading.tightening), np.nan)
+    _value_quantities(q, sc, np.asarray(run.V[:K], dtype=float), tol, pc.eps, pc.r, q2)
+    _input_quantities(q, sc, run, u_opt, ok, pc.varrho)
     return MonitorContext(
         sc=sc,
         run=run,
@@ -246,9 +192,9 @@ def build_context(
         t=t,
         tn=tn,
         ok=ok,
-        varrho=varrho,
-        eps=eps,
-        r=r,
+        varrho=pc.varrho,
+        eps=pc.eps,
+        r=pc.r,
         q2=q2,
         q_reading=q_reading,
         substeps=substeps,
@@ -256,6 +202,121 @@ def build_context(
         q=q,
         has_ocp=ocp is not None,
     )
+
+
+@dataclass(frozen=True, slots=True)
+class _Steps:
+    """The steps of a run: ``t_k``, ``t_{k+1}``, the solved ones ``idx`` and their optima ``U``."""
+
+    K: int
+    idx: np.ndarray
+    t: np.ndarray
+    tn: np.ndarray
+    U: np.ndarray
+
+    def scatter(self, vals: np.ndarray) -> np.ndarray:
+        """(K,) with ``vals`` at the solved steps, NaN at the others."""
+        out = np.full(self.K, np.nan)
+        out[self.idx] = vals
+        return out
+
+
+@dataclass(frozen=True, slots=True)
+class _Optimum:
+    """The recorded optima's rollouts (7), the reference at their nodes, stage costs (10) and
+    terminal errors."""
+
+    xs: np.ndarray
+    ref: tuple[np.ndarray, np.ndarray, np.ndarray]
+    stage: np.ndarray
+    p_end: np.ndarray
+
+
+def _optimum_costs(sc: Scenario, run: RunData, steps: _Steps, q: dict[str, np.ndarray]) -> _Optimum:
+    """The exact cost (10) of every recorded optimum, its quadrature error and its ``||p_T||``."""
+    T, delta, N = sc.horizon.T, sc.horizon.delta, sc.horizon.N
+    idx, K = steps.idx, steps.K
+    xs = rollout_zoh_batch(run.xi[idx], steps.U, delta, sc.robot.rho)
+    ref_opt = reference_at_nodes(sc, steps.t[idx], N)
+    st_opt = stage_cost_exact_batch(sc, xs, steps.U, steps.t[idx], ref_opt)
+    rx, ry, _ = _ref_components(sc, steps.t[idx] + T)
+    xe = xs[:, -1]
+    c, s = np.cos(xe[:, 2]), np.sin(xe[:, 2])
+    dx, dy = rx - xe[:, 0], ry - xe[:, 1]
+    pTx, pTy = c * dx + s * dy, -s * dx + c * dy
+    q["V_exact"] = steps.scatter(st_opt[:, 0].sum(axis=1) + 0.5 * (pTx * pTx + pTy * pTy))
+    q["stage_q0"] = steps.scatter(st_opt[:, 1, 0])
+    p_end_opt = np.sqrt(pTx * pTx + pTy * pTy)
+    q["p_end_opt"] = steps.scatter(p_end_opt)
+    q["quad_err"] = np.abs(run.V[:K] - q["V_exact"])
+    return _Optimum(xs=xs, ref=ref_opt, stage=st_opt, p_end=p_end_opt)
+
+
+def _candidate_quantities(q: dict[str, np.ndarray], cb: Any, opt: _Optimum, steps: _Steps) -> None:
+    """The candidates' (31) margins (26)-(28), errors and costs, and ``Delta V_1``, ``Delta V_2``
+    of (43)."""
+    sc_ = steps.scatter
+    for key, val in (
+        ("c26", cb.margin_26),
+        ("c27", cb.margin_27),
+        ("c28", cb.margin_28),
+        ("p_kT", cb.p_at_kT),
+        ("p_end_c", cb.p_end),
+        ("J_cand", cb.cost),
+        ("J_zoh_q", cb.cost_zoh_quadrature),
+    ):
+        q[key] = sc_(val)
+    # Delta V_1 and Delta V_2 of (43), exactly.  Delta V_1 as printed integrates the
+    # ||.||_Q^2 part only; the input part of the tail adds the (tiny) difference of
+    # ||u_rf||_P^2 through theta_rf, so that Delta V_1 + Delta V_2 + Delta V_3 is
+    # J(candidate) - V(t_k) exactly.
+    if opt.stage.shape[2] > 1:
+        q["dv1"] = sc_(cb.cost_tail[:, 0].sum(axis=1) - opt.stage[:, 0, 1:].sum(axis=1))
+    else:
+        q["dv1"] = sc_(np.zeros(steps.idx.size))
+    pk = cb.terminal_p_end
+    q["dv2"] = sc_(cb.terminal_cost + 0.5 * (pk * pk).sum(axis=1) - 0.5 * opt.p_end**2)
+
+
+def _value_quantities(
+    q: dict[str, np.ndarray],
+    sc: Scenario,
+    V: np.ndarray,
+    tol: Tolerances,
+    eps: float,
+    r: float,
+    q2: float,
+) -> None:
+    """``V(t_{k+1})``, ``Delta V``, the tolerance and the right-hand sides of (49)."""
+    q["Vn"] = np.append(V[1:], np.nan) if V.size else np.zeros(0)  # V(t_{k+1})
+    q["dV"] = q["Vn"] - V
+    # (49) is derived for the continuous-time candidate (31); the OCP optimises over
+    # piecewise-constant inputs with a quadrature of (10).  Its best guarantee is
+    # V(t_{k+1}) <= J_OCP(ZOH form of (31)), which exceeds J((31)) by the discretisation gap.
+    q["zoh_gap"] = np.fmax(q["J_zoh_q"] - q["J_cand"], 0.0)
+    q["tol49"] = q["zoh_gap"] + q["quad_err"] + tol.value_atol + tol.value_rtol * np.abs(V)
+    h = sc.horizon
+    kw = {"a": sc.robot.a, "T": h.T, "delta": h.delta, "eps": eps, "r": r, "q2": q2}
+    q["rhs49"] = bound_49(q["I_e"], q["stage_q0"], **kw)
+    q["rhs49_zoh"] = bound_49(q["I_zoh"], q["stage_q0"], **kw)
+
+
+def _input_quantities(
+    q: dict[str, np.ndarray],
+    sc: Scenario,
+    run: RunData,
+    u_opt: np.ndarray,
+    ok: np.ndarray,
+    varrho: float,
+) -> None:
+    """The index of the applied input in U (Remark 2) and of the first input in (26)."""
+    from drmpc_verify.paper.terminal import tightened_index
+
+    a, rho, K = sc.robot.a, sc.robot.rho, ok.size
+    ua = np.asarray(run.u_applied, dtype=float)[:K].reshape(K, 2)
+    q["idx_applied"] = np.abs(ua[:, 0]) / a + np.abs(ua[:, 1]) / (a / rho)
+    u0 = u_opt[:, 0, :]
+    q["idx26"] = np.where(ok, tightened_index(u0, a, rho, varrho, sc.reading.tightening), np.nan)
 
 
 def _tail_reference(

@@ -228,15 +228,7 @@ def monitor(
     -------
     MonitorReport
     """
-    from drmpc_verify.certify.constants import problem1_constants
-    from drmpc_verify.sim.hypotheses import qualify, violations
-
     run = run_data_from_result(result)
-    sc = scenario
-    pc = problem1_constants(
-        sc, varrho=run.varrho if varrho is None else varrho, eps=run.eps if eps is None else eps
-    )
-    q2 = _q2(sc.weights.Q, q_reading)
     tol = Tolerances(
         value_atol=value_atol,
         value_rtol=value_rtol,
@@ -246,12 +238,10 @@ def monitor(
         edv_rtol=edv_rtol,
     )
     ctx = build_context(
-        sc,
+        scenario,
         run,
-        varrho=pc.varrho,
-        eps=pc.eps,
-        r=pc.r,
-        q2=q2,
+        varrho=varrho,
+        eps=eps,
         q_reading=q_reading,
         tol=tol,
         substeps=substeps,
@@ -259,10 +249,18 @@ def monitor(
         ocp=ocp,
         signal=signal,
     )
+    return _report(ctx, result)
+
+
+def _report(ctx: MonitorContext, result: Any) -> MonitorReport:
+    """Every registered monitor on the context; where an implementation effect broke a
+    hypothesis (Sec. VI-B, :mod:`drmpc_verify.sim.hypotheses`) the traces say so."""
+    from drmpc_verify.sim.hypotheses import qualify, violations
+
     traces = evaluate_all(ctx)
     settings = _settings(ctx)
     hyp = violations(result)
-    if any(v is not None for v in hyp.values()):  # implementation effects (Sec. VI-B)
+    if any(v is not None for v in hyp.values()):
         traces = qualify(traces, result)
         settings["hypotheses_broken_from"] = hyp
     return MonitorReport(

@@ -217,6 +217,7 @@ def _build_segment(kind, L1, L, W, C, rho, M, continuous) -> tuple[Any, int]:  #
     import casadi as ca
 
     from drmpc_verify.mpc.compile import compile_function
+    from drmpc_verify.sim.plant import rk4_step, stage_samples
 
     ot = observer_type(kind)
     design = ObserverDesign(  # the observer as the cache key holds it
@@ -264,19 +265,13 @@ def _build_segment(kind, L1, L, W, C, rho, M, continuous) -> tuple[Any, int]:  #
         parts.append(ca.fabs(dd - dhat_of(X)))
         return ca.vertcat(*parts)
 
-    h = hs / M
-    k1 = rhs(Xs, d3[0])
-    k2 = rhs(Xs + h / 2 * k1, d3[1])
-    k3 = rhs(Xs + h / 2 * k2, d3[1])
-    k4 = rhs(Xs + h * k3, d3[2])
-    Xn = Xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    Xn = rk4_step(rhs, Xs, hs / M, d3)
     sub = ca.Function("seg_substep", [Xs, d3, u, nv, dh, hs], [Xn, ca.fabs(d3[2] - dhat_of(Xn))])
     fold = sub.mapaccum("seg_fold", M, [0], [0])
     X0 = ca.MX.sym("X0", n)
     um, nm, dm, hm = ca.MX.sym("u", 2), ca.MX.sym("n", 3), ca.MX.sym("dh", 1), ca.MX.sym("h", 1)
     ds = ca.MX.sym("ds", 2 * M + 1)
-    D3 = ca.vertcat(ds[0 : 2 * M : 2].T, ds[1 : 2 * M : 2].T, ds[2 : 2 * M + 1 : 2].T)
-    Xall, eall = fold(X0, D3, um, nm, dm, hm)
+    Xall, eall = fold(X0, stage_samples(ds, M), um, nm, dm, hm)
     Xc = Xall[:, -1]
     dfun = ca.Function("seg_dhat", [Xs, nv, dh], [dhat_of(Xs)])
     e0 = ca.fabs(ds[0] - dfun(X0, nm, dm))

@@ -117,8 +117,6 @@ class Plant:
         }
 
 
-# Long by design: one CasADi graph (the RK4 substep folded over the interval); the nested
-# right-hand side and estimate share its symbols. The observer's part is the registry's.
 def build_plant(
     scenario: Scenario,
     *,
@@ -136,83 +134,31 @@ def build_plant(
     """
     import casadi as ca
 
+    from drmpc_verify.mpc.compile import compile_function
     from drmpc_verify.scenario import check_compensation
 
     check_compensation(compensation, scenario.observer.kind)
     design = design_observer(scenario.observer)
-    rho = scenario.robot.rho
     delta = scenario.horizon.delta
     ot = design.type
     nz = ot.state_size(design)
     n = 3 + nz + 1
-    X = ca.SX.sym("X", n)
     u = ca.SX.sym("u", 2)
-
-    def dhat_of(Xs: Any) -> Any:
-        xi = Xs[:3]
-        sig, _ = _obs_terms(xi, None, ca)
-        return ot.casadi_estimate(design, Xs[3 : 3 + nz], sig)
-
-    def rhs(Xs: Any, dd: Any, cc: Any = None) -> Any:
-        xi = Xs[:3]
-        v, w = u[0], u[1]
-        if compensation == "continuous":
-            v = v - dhat_of(Xs)  # (30) with dhat_v(t) applied continuously
-        elif compensation == "predictive":
-            v = v - cc  # (30) with C e^{W (t - t_k)} dhat(t_k)
-        c, s = ca.cos(xi[2]), ca.sin(xi[2])
-        dxi = ca.vertcat((v + dd) * c - rho * w * s, (v + dd) * s + rho * w * c, w)
-        sig, (g0, g1, g2) = _obs_terms(xi, None, ca)
-        grad = ca.horzcat(g0, g1, g2)
-        b1u = ca.vertcat(c * v - rho * s * w, s * v + rho * c * w, w)
-        b2 = ca.vertcat(c, s, 0)
-        dz = ot.casadi_rhs(design, Xs[3 : 3 + nz], sig, grad, b2, b1u)
-        e = dd - dhat_of(Xs)
-        return ca.vertcat(dxi, dz, ca.fabs(e))
-
+    rhs, dhat_of = _plant_model(design, scenario.robot.rho, compensation, u)
     M = int(substeps)
-    h = delta / M
-    # one RK4 substep as a function, folded over the substeps (compact compiled code)
-    Xs = ca.SX.sym("Xs", n)
-    d3 = ca.SX.sym("d3", 3)
-    us = ca.SX.sym("us", 2)
-    pred = compensation == "predictive"
-    c3 = ca.SX.sym("c3", 3)
-    k1 = rhs(Xs, d3[0], c3[0])
-    k2 = rhs(Xs + h / 2 * k1, d3[1], c3[1])
-    k3 = rhs(Xs + h / 2 * k2, d3[1], c3[1])
-    k4 = rhs(Xs + h * k3, d3[2], c3[2])
-    Xn = Xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    ins = [Xs, d3, c3, u] if pred else [Xs, d3, u]
-    sub = ca.Function("rk4_substep", ins, [Xn, ca.fabs(d3[2] - dhat_of(Xn))])
-    ins_u = [Xs, d3, c3, us] if pred else [Xs, d3, us]
-    sub = ca.Function("rk4_substep_u", ins_u, sub(*ins_u))
-    fold = sub.mapaccum("rk4_fold", M, [0], [0])
-    X0 = ca.MX.sym("X0", n)
-    um = ca.MX.sym("u", 2)
-    ds = ca.MX.sym("ds", 2 * M + 1)
-
-    def three(v: Any) -> Any:
-        return ca.vertcat(v[0 : 2 * M : 2].T, v[1 : 2 * M : 2].T, v[2 : 2 * M + 1 : 2].T)
-
-    D3 = three(ds)
-    if pred:
-        cs = ca.MX.sym("cs", 2 * M + 1)
-        Xall, eall = fold(X0, D3, three(cs), um)
-    else:
-        Xall, eall = fold(X0, D3, um)
-    Xc = Xall[:, -1]
-    e0 = ca.fabs(ds[0] - dhat_of(X0))
-    emax = ca.fmax(e0, ca.mmax(eall))
-    tag = "" if compensation == "held" else f"_{compensation}"
-    step = ca.Function(
-        f"drmpc_plant_{design.kind}_{M}{tag}",
-        [X0, um, ds, cs] if pred else [X0, um, ds],
-        [Xc, emax, dhat_of(Xc)],
+    step = _interval_function(
+        rhs,
+        dhat_of,
+        u,
+        n=n,
+        M=M,
+        h=delta / M,
+        predictive=compensation == "predictive",
+        name=f"drmpc_plant_{design.kind}_{M}"
+        + ("" if compensation == "held" else f"_{compensation}"),
     )
-    from drmpc_verify.mpc.compile import compile_function
-
     step, how = compile_function(step, enable=compile)
+    X = ca.SX.sym("X", n)
     dhat_fun = ca.Function("dhat", [X], [dhat_of(X)])
     dhat_vec_fun = None
     sig_X, _ = _obs_terms(X[:3], None, ca)
@@ -237,3 +183,87 @@ def build_plant(
         compensation=compensation,
         dhat_vec_fun=dhat_vec_fun,
     )
+
+
+def _plant_model(design: Any, rho: float, compensation: str, u: Any) -> tuple[Any, Any]:
+    """``rhs(X, d_v, c)`` of ``[xi_f, z, I]`` (module docstring) with the input ``u`` (a
+    symbol) and the compensation applied as ``compensation`` says, and ``dhat_of(X)``."""
+    import casadi as ca
+
+    ot = design.type
+    nz = ot.state_size(design)
+
+    def dhat_of(Xs: Any) -> Any:
+        sig, _ = _obs_terms(Xs[:3], None, ca)
+        return ot.casadi_estimate(design, Xs[3 : 3 + nz], sig)
+
+    def rhs(Xs: Any, dd: Any, cc: Any = None) -> Any:
+        xi = Xs[:3]
+        v, w = u[0], u[1]
+        if compensation == "continuous":
+            v = v - dhat_of(Xs)  # (30) with dhat_v(t) applied continuously
+        elif compensation == "predictive":
+            v = v - cc  # (30) with C e^{W (t - t_k)} dhat(t_k)
+        c, s = ca.cos(xi[2]), ca.sin(xi[2])
+        dxi = ca.vertcat((v + dd) * c - rho * w * s, (v + dd) * s + rho * w * c, w)
+        sig, (g0, g1, g2) = _obs_terms(xi, None, ca)
+        grad = ca.horzcat(g0, g1, g2)
+        b1u = ca.vertcat(c * v - rho * s * w, s * v + rho * c * w, w)
+        b2 = ca.vertcat(c, s, 0)
+        dz = ot.casadi_rhs(design, Xs[3 : 3 + nz], sig, grad, b2, b1u)
+        e = dd - dhat_of(Xs)
+        return ca.vertcat(dxi, dz, ca.fabs(e))
+
+    return rhs, dhat_of
+
+
+def _interval_function(
+    rhs: Any, dhat_of: Any, u: Any, *, n: int, M: int, h: float, predictive: bool, name: str
+) -> Any:
+    """``step(X0, u, d_samples (, c_samples)) -> (X1, max |e_dv|, dhat_v(X1))``: one RK4
+    substep as a function (:func:`rk4_step`), folded over the ``M`` substeps of an interval
+    (compact compiled code); ``max |e_dv|`` over the substeps' ends and the start."""
+    import casadi as ca
+
+    Xs = ca.SX.sym("Xs", n)
+    d3 = ca.SX.sym("d3", 3)
+    us = ca.SX.sym("us", 2)
+    c3 = ca.SX.sym("c3", 3)
+    Xn = rk4_step(rhs, Xs, h, d3, c3)
+    ins = [Xs, d3, c3, u] if predictive else [Xs, d3, u]
+    sub = ca.Function("rk4_substep", ins, [Xn, ca.fabs(d3[2] - dhat_of(Xn))])
+    ins_u = [Xs, d3, c3, us] if predictive else [Xs, d3, us]
+    sub = ca.Function("rk4_substep_u", ins_u, sub(*ins_u))
+    fold = sub.mapaccum("rk4_fold", M, [0], [0])
+    X0 = ca.MX.sym("X0", n)
+    um = ca.MX.sym("u", 2)
+    ds = ca.MX.sym("ds", 2 * M + 1)
+    if predictive:
+        cs = ca.MX.sym("cs", 2 * M + 1)
+        Xall, eall = fold(X0, stage_samples(ds, M), stage_samples(cs, M), um)
+    else:
+        Xall, eall = fold(X0, stage_samples(ds, M), um)
+    Xc = Xall[:, -1]
+    emax = ca.fmax(ca.fabs(ds[0] - dhat_of(X0)), ca.mmax(eall))
+    return ca.Function(
+        name, [X0, um, ds, cs] if predictive else [X0, um, ds], [Xc, emax, dhat_of(Xc)]
+    )
+
+
+def rk4_step(rhs: Any, X: Any, h: Any, d3: Any, c3: Any = None) -> Any:
+    """One classical RK4 step of ``X' = rhs(X, d (, c))``, the inputs sampled at the start,
+    the midpoint (twice) and the end of the step: ``d3 = [d(t), d(t + h/2), d(t + h)]``."""
+    args = [(d3[i],) if c3 is None else (d3[i], c3[i]) for i in (0, 1, 2)]
+    k1 = rhs(X, *args[0])
+    k2 = rhs(X + h / 2 * k1, *args[1])
+    k3 = rhs(X + h / 2 * k2, *args[1])
+    k4 = rhs(X + h * k3, *args[2])
+    return X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def stage_samples(v: Any, M: int) -> Any:
+    """The ``2M + 1`` samples ``v`` at the RK4 stage times of ``M`` steps as a 3 x M matrix:
+    row ``j`` holds the start, midpoint and end sample of step ``j``."""
+    import casadi as ca
+
+    return ca.vertcat(v[0 : 2 * M : 2].T, v[1 : 2 * M : 2].T, v[2 : 2 * M + 1 : 2].T)
