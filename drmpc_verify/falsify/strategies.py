@@ -93,13 +93,7 @@ def fractions(lo_pct: int = 1, hi_pct: int = 99) -> st.SearchStrategy[float]:
     Parameters
     ----------
     lo_pct, hi_pct : int, optional
-        Range of the percentages drawn after the simple fractions ``0.5, 0.25, 0.75, 0.1,
-        0.9`` (1 and 99 by default, inclusive).
-
-    Returns
-    -------
-    hypothesis.strategies.SearchStrategy
-        Of floats in ``[lo_pct / 100, hi_pct / 100]`` (or one of the simple fractions).
+        Range (inclusive) of the percentages drawn after the simple fractions (1 and 99).
     """
     return st.one_of(
         st.sampled_from(_SIMPLE_FRACTIONS), st.integers(lo_pct, hi_pct).map(lambda i: i / 100.0)
@@ -117,26 +111,9 @@ def round_values_in(
 ) -> list[float]:
     """Round numbers inside ``(lo, hi)``, coarse grid first (a simple-first ``sampled_from`` list).
 
-    ``first`` values (e.g. the paper's) come first when they lie inside.
-
-    Parameters
-    ----------
-    lo, hi : float
-        The interval's ends.
-    first : sequence of float, optional
-        Values to put first when inside.
-    steps : sequence of float, optional
-        Grid spacings, coarse to fine (``1, 0.5, 0.1, 0.05, 0.01`` by default); the multiples of
-        each inside the interval are added in turn.
-    limit : int, optional
-        Most values returned (60 by default); finer grids are skipped once it is reached.
-    open_interval : bool, optional
-        Exclude the ends (``True``, the default, as Lemma 1's open gain interval) or include them.
-
-    Returns
-    -------
-    list of float
-        Never empty: the midpoint when no grid value is inside.
+    ``first`` values (e.g. the paper's) come first when they lie inside; then the multiples of
+    each of ``steps`` (coarse to fine) until ``limit`` values are found; ``open_interval=False``
+    includes the ends.  Never empty: the midpoint when no grid value is inside.
     """
 
     def inside(x: float) -> bool:
@@ -179,17 +156,7 @@ def weights(
 ) -> tuple[tuple[float, float], tuple[float, float]]:
     """``(P, Q)`` diagonals with ``p_i q_i < 1/4`` (Lemma 1), the paper's ``(0.4, 0.2)`` first.
 
-    Parameters
-    ----------
-    paper_first : bool, optional
-        Put the paper's input weight 0.4 first (``True``, the default), so that shrinking goes
-        towards the paper's ``P = diag(0.4, 0.4)``; else 0.2 first.
-
-    Returns
-    -------
-    hypothesis.strategies.SearchStrategy
-        Of ``((p1, p2), (q1, q2))``, the diagonals of ``P`` and ``Q`` in the cost (10), with
-        ``p_i q_i < 0.2``.
+    ``paper_first=False`` puts 0.2 first instead of the paper's input weight 0.4 of (10).
     """
     ps = (0.4, 0.2, 0.5, 1.0, 0.1) if paper_first else (0.2, 0.4, 0.5, 1.0, 0.1)
     qs = (0.2, 0.1, 0.4, 0.05)
@@ -204,26 +171,15 @@ def weights(
 def horizons(
     choices: Sequence[tuple[float, float]] = (PAPER_HORIZON,) + SHORT_HORIZONS,
 ) -> st.SearchStrategy[tuple[float, float]]:
-    """``(T, delta)`` pairs, simple (first) first.
-
-    Parameters
-    ----------
-    choices : sequence of (float, float), optional
-        ``(T, delta)`` pairs (s): the horizon and sampling period of Problem 1, with ``T/delta``
-        an integer; default the paper's ``(4, 0.05)`` then :data:`SHORT_HORIZONS`.
-
-    Returns
-    -------
-    hypothesis.strategies.SearchStrategy
-        ``sampled_from(choices)``.
-    """
+    """``(T, delta)`` pairs (s) of Problem 1 from ``choices``, simple (first) first."""
     return st.sampled_from(list(choices))
 
 
 def varrho_ceiling(sc: Scenario) -> float:
     """Largest ``varrho`` for which some ``eps`` satisfies (28) and Lemmas 3 and 4 (closed form).
 
-    With ``lambda_r`` in the tightened reading, ``r(varrho) = (a - varrho -
+    For the design ``sc`` (``a``, ``vr``, ``T``, ``delta``, gains, ``lambda_r`` reading):
+    with ``lambda_r`` in the tightened reading, ``r(varrho) = (a - varrho -
     sqrt(2)|vr|)/||k||`` is affine; the smallest admissible ``eps`` is
     ``r max(e^{-k delta}, 1 - delta/T)`` (Lemma 4, Lemma 3 (2)), and Lemma 3 (1)
     then reads ``varrho <= alpha r(varrho)`` with
@@ -231,21 +187,6 @@ def varrho_ceiling(sc: Scenario) -> float:
     ``varrho_max = alpha (a - sqrt(2)|vr|) / (||k|| + alpha)``.  Under the literal
     reading, ``r = (a - varrho)(1 - lam)/||k||`` with ``lam = sqrt(2)|vr|/a`` gives
     ``varrho_max = alpha a (1 - lam) / (||k|| + alpha (1 - lam))``.
-
-    Parameters
-    ----------
-    sc : Scenario
-        The design: ``a``, ``v_r``, ``T``, ``delta``, the terminal gains and the
-        ``lambda_r`` reading (ambiguity C).
-
-    Returns
-    -------
-    float
-        ``varrho_max`` (m/s), ``0`` when no ``varrho > 0`` is admissible.
-
-    Notes
-    -----
-    Combines (28), Lemma 3 (1)-(2) and Lemma 4.
     """
     a, vr = sc.robot.a, abs(sc.reference.vr)
     T, delta = sc.horizon.T, sc.horizon.delta
@@ -285,27 +226,10 @@ def harmonic_disturbances(
 ) -> dict[str, Any]:
     """A harmonic ``d_v`` (the form of (33)) with random amplitudes and phases, inside its class.
 
-    Without ``C`` (DOB (14)): ``sum |A_i| <= eta`` (Assumption 1).  With the
-    exosystem's ``frequencies`` and output ``C`` (DOB (19)): one term per
+    Without ``C`` (DOB (14)): 1 to ``max_terms`` terms with ``sum |A_i| <= eta`` (Assumption 1).
+    With the exosystem's ``frequencies`` and output ``C`` (DOB (19)): one term per
     frequency and ``||d|| <= eta / ||C||`` (Assumption 2, which implies
     Assumption 1), ``||d||`` the norm of the exosystem state (18) generating it.
-
-    Parameters
-    ----------
-    eta : float
-        The disturbance bound ``eta`` of Assumption 1 (m/s).
-    frequencies : sequence of float, optional
-        The exosystem's frequencies ``c_i`` (rad/s) of (18), one term each (DOB (19)); without
-        them, 1 to ``max_terms`` frequencies are drawn.
-    C : sequence of float, optional
-        The exosystem's output row of (18) (DOB (19)).
-    max_terms : int, optional
-        Most terms when the frequencies are drawn (2 by default, as (33)).
-
-    Returns
-    -------
-    hypothesis.strategies.SearchStrategy
-        Of ``[disturbance]`` tables (dicts) with ``model = "harmonic"``.
     """
     if frequencies is None:
         n = draw(st.integers(1, max_terms))
@@ -371,33 +295,12 @@ def disturbances(
     models: Sequence[str] | None = None,
     rate_max: float | None = None,
 ) -> st.SearchStrategy[dict[str, Any]]:
-    """Disturbances inside the scenario's class (the ``[disturbance]`` table, as a dict).
+    """Disturbances inside the class of ``sc`` (the ``[disturbance]`` table, as a dict).
 
     DOB (19): harmonic at the exosystem's frequencies satisfying Assumption 2
     (the only class (19) is designed for).  DOB (14): ``models`` among
-    ``"constant"``, ``"bounded"``, ``"harmonic"`` (default: all three, simple first).
-
-    Parameters
-    ----------
-    sc : Scenario
-        The scenario whose observer decides the class.
-    eta : float, optional
-        The bound ``eta`` (m/s); default ``sc.disturbance.eta``.
-    models : sequence of str, optional
-        DOB (14) models to draw from.
-    rate_max : float, optional
-        Largest ``rate_bound`` of the ``"bounded"`` model (m/s^2), the ``sup|d_v'|`` of
-        Proposition 1; default ``eta`` (a time scale of one second).
-
-    Returns
-    -------
-    hypothesis.strategies.SearchStrategy
-        Of ``[disturbance]`` tables (dicts).
-
-    Raises
-    ------
-    OptionError
-        On an unknown model name.
+    ``"constant"``, ``"bounded"``, ``"harmonic"`` (default: all three, simple first);
+    ``eta`` defaults to the scenario's, ``rate_max`` (the largest ``sup|d_v'|``) to ``eta``.
     """
     e = sc.disturbance.eta if eta is None else float(eta)
     if sc.observer.type.applies("assumption2"):  # generated by its exosystem (18)
@@ -473,6 +376,9 @@ def certified_scenarios(
         harmonic when :func:`harmonic_certifiable`).
     horizon_choices : sequence of (T, delta), optional
         Default: the base's horizon only.
+    vary_weights, vary_gains, vary_reference : bool, optional
+        Draw ``P``, ``Q`` of (10), the gains of (13) inside Lemma 1's interval, ``vr``, ``wr``
+        of (1) (default: the first two); else keep the base's.
     duration : float, optional
         ``simulation.duration`` of the drawn scenario (a multiple of delta).
     tightening, lambda_r : str
@@ -482,16 +388,6 @@ def certified_scenarios(
         the repaired conditions) and the compensation the drawn scenario is simulated with.
     eta_fraction : strategy, optional
         Fraction of the admissible ceiling used for ``eta`` (default :func:`fractions`).
-    vary_weights : bool, optional
-        Draw the weights ``P``, ``Q`` of (10) from :func:`weights` (``True``, the default), or
-        keep the base's.
-    vary_gains : bool, optional
-        Draw the terminal gains ``k~1``, ``k~2`` of (13) inside Lemma 1's interval (``True``,
-        the default; the base's first), or keep the base's (and reject the draw when they are
-        outside the interval of the weights).
-    vary_reference : bool, optional
-        Also draw the reference speeds ``v_r``, ``omega_r`` of (1) from short lists (the base's
-        first); ``False`` by default.
 
     Notes
     -----
@@ -699,22 +595,7 @@ def follower_poses(
     ys: Sequence[float] | None = None,
     thetas: Sequence[float] = _THS,
 ) -> tuple[float, float, float]:
-    """Follower initial poses ``[x, y, theta]``, the paper's ``[0.2, -0.2, -pi/2]`` first.
-
-    Parameters
-    ----------
-    xs : sequence of float, optional
-        Candidate ``x_f(t0)`` (m), simple first.
-    ys : sequence of float, optional
-        Candidate ``y_f(t0)`` (m); default a short list starting at the paper's ``-0.2``.
-    thetas : sequence of float, optional
-        Candidate ``theta_f(t0)`` (rad), the paper's ``-pi/2`` first.
-
-    Returns
-    -------
-    hypothesis.strategies.SearchStrategy
-        Of ``(x, y, theta)``, the follower pose ``xi_f(t0)`` of (3).
-    """
+    """Follower initial poses ``[x, y, theta]`` drawn from ``xs``, ``ys``, ``thetas``, the paper's ``[0.2, -0.2, -pi/2]`` first."""
     yv = tuple(ys) if ys is not None else (-0.2, 0.0, 0.1, -0.1, 0.05, -0.05, 0.15, 0.2, -0.15)
     return (
         draw(st.sampled_from(list(xs))),
@@ -738,22 +619,9 @@ _OCP_CACHE: dict[str, Any] = {}
 
 
 def cached_ocp(sc: Scenario, **kwargs: Any) -> Any:
-    """``drmpc_verify.mpc.build_ocp`` for a design, cached.
+    """``drmpc_verify.mpc.build_ocp(sc, **kwargs)`` for a design, cached.
 
     The OCP does not depend on ``xi_f(t0)``, the disturbance or the observer.
-
-    Parameters
-    ----------
-    sc : Scenario
-        The design; the key is its robot, reference, weights, terminal, horizon, design and
-        reading tables.
-    **kwargs
-        Passed on to :func:`drmpc_verify.mpc.build_ocp` (part of the key).
-
-    Returns
-    -------
-    OCP
-        Problem 1 (23)-(28) for the design; at most 33 are kept.
     """
     key = _ocp_key(sc) + repr(sorted(kwargs.items()))
     if key not in _OCP_CACHE:
@@ -814,19 +682,8 @@ def follower_offsets(
 ) -> tuple[float, float, float]:
     """Offsets ``(dx, dy, dtheta)`` of the follower from the reference's initial pose.
 
-    Round values, zero first (so that shrinking moves towards small initial errors).
-
-    Parameters
-    ----------
-    offsets : sequence of float, optional
-        Candidate ``dx`` and ``dy`` (m), zero first.
-    headings : sequence of float, optional
-        Candidate ``dtheta`` (rad), zero first.
-
-    Returns
-    -------
-    hypothesis.strategies.SearchStrategy
-        Of ``(dx, dy, dtheta)``; ``xi_f(t0) = xi_r(t0) + (dx, dy, dtheta)``.
+    Round values from ``offsets`` (m) and ``headings`` (rad), zero first (so that shrinking
+    moves towards small initial errors).
     """
     return (
         draw(st.sampled_from(list(offsets))),
@@ -885,25 +742,10 @@ def in_class_disturbance(
     models: Sequence[str] | None = None,
     keep_certified: bool = True,
 ) -> Scenario:
-    """The scenario with a new disturbance drawn inside its class (same ``eta``).
+    """The ``scenario`` with a new disturbance drawn inside its class (same ``eta``).
 
-    With ``keep_certified``, a draw that makes the certificate fail (e.g. a
-    harmonic whose rate exceeds ``eta L1`` for DOB (14)) is rejected.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The scenario to keep (all but its ``[disturbance]`` table).
-    models : sequence of str, optional
-        DOB (14) models to draw from (:func:`disturbances`); DOB (19) draws harmonics at its
-        exosystem's frequencies (Assumption 2).
-    keep_certified : bool, optional
-        Reject draws whose certificate verdict is not ``holds`` (``True`` by default).
-
-    Returns
-    -------
-    hypothesis.strategies.SearchStrategy
-        Of :class:`Scenario`.
+    ``models``: as :func:`disturbances`.  With ``keep_certified``, a draw that makes the
+    certificate fail (e.g. a harmonic whose rate exceeds ``eta L1`` for DOB (14)) is rejected.
     """
     dist = draw(disturbances(scenario, models=models))
     sc = scenario.replace({"disturbance": dist})
