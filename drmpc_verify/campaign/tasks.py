@@ -45,6 +45,18 @@ def worker_cache(key: Any, build: Callable[[], Any]) -> Any:
     A task function calls ``worker_cache(("drmpc", ocp_digest), lambda: build_solver(...))``;
     consecutive tasks in the same worker process with the same key reuse the object.
     The object must not carry state from one run to the next (warm starts are per run).
+
+    Parameters
+    ----------
+    key : hashable
+        The object's identity (e.g. the kind and the OCP digest).
+    build : callable
+        ``() -> object``, called when the key is not cached.
+
+    Returns
+    -------
+    object
+        The cached or newly built object.
     """
     try:
         _CACHE.move_to_end(key)
@@ -375,6 +387,18 @@ def closed_loop_task(task: TaskInput) -> dict[str, Any]:
     ``substeps``).  The OCP and the plant are built once per worker process and structure
     (:func:`_reuse_built_objects`).  ``varrho`` / ``eps`` are the scenario's
     (``design.*`` axes); when it leaves them free, the certificate's witness.
+
+    Parameters
+    ----------
+    task : TaskInput
+        The task: its scenario, controller, duration, seed, parameters, solver and the
+        campaign's ``task_options``.
+
+    Returns
+    -------
+    dict
+        ``summary`` (the run's summary with ``varrho``, ``eps``, ``r``), ``monitors`` (per
+        monitor: verdict, worst margin and time, failures) and ``timing``.
     """
     from drmpc_verify.monitors.core import monitor
     from drmpc_verify.sim import simulate

@@ -41,6 +41,11 @@ def with_design_values(sc: Scenario) -> tuple[Scenario, str]:
     same design with ``disturbance = {model = "bounded", eta = max(eta, sum|A_i|),
     rate_bound = sum|A_i c_i|}``, whose bounds dominate the harmonic ones.
     Returns ``(scenario, note)``.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario (``design.varrho``, ``design.eps`` possibly free).
     """
     from drmpc_verify.certify.constants import problem1_constants
     from drmpc_verify.falsify.strategies import harmonic_certifiable

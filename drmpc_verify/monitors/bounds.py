@@ -104,7 +104,30 @@ def bound_45(I_e: Any, *, a: float, T: float, delta: float, r: float, q2: float)
 
 
 def bound_47(I_e: Any, *, a: float, T: float, eps: float, r: float) -> np.ndarray:
-    """Right-hand side of (47), the bound on ``Delta V_2``: ``1/2 e^{aT} (eps + r) I_e``."""
+    """Right-hand side of (47), the bound on ``Delta V_2``: ``1/2 e^{aT} (eps + r) I_e``.
+
+    Parameters
+    ----------
+    I_e : float or array_like
+        ``int_{t_k}^{t_{k+1}} |e_dv|`` per step (m).
+    a : float
+        Forward-speed limit ``a`` of (2) (m/s).
+    T : float
+        Prediction horizon (s).
+    eps : float
+        Terminal-region radius ``eps`` of (28) (m).
+    r : float
+        State-constraint radius ``r`` of (27)-(28) (m).
+
+    Returns
+    -------
+    ndarray
+        The bound, elementwise in ``I_e``.
+
+    Notes
+    -----
+    Implements (47).
+    """
     return 0.5 * math.exp(a * T) * (eps + r) * np.asarray(I_e, dtype=float)
 
 
@@ -140,6 +163,17 @@ def rate_sup_upper(sc: Scenario) -> float | None:
 
     ``harmonic``: ``sum |A_i c_i|``; ``bounded``: the declared ``rate_bound``;
     ``constant``: 0.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario whose disturbance model is read.
+
+    Returns
+    -------
+    float or None
+        The bound on ``sup|d_v'|`` (m/s^2) of Proposition 1, or ``None`` when the model gives
+        none (a ``bounded`` model without ``rate_bound``).
     """
     d = sc.disturbance
     if d.model == "harmonic":

@@ -223,6 +223,8 @@ def monitor(
         The disturbance that was simulated (default: the scenario's,
         :func:`drmpc_verify.paper.disturbances.signal_from_scenario`); used for
         ``int |d_v - dhat_v(t_k)|``.
+    substeps : int, optional
+        RK4 steps per interval of the terminal piece (13) of the candidate (31) (32 by default).
 
     Returns
     -------

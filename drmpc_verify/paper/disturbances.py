@@ -281,6 +281,12 @@ def bounded_random_signal(
 def check_disturbance(dist: Disturbance) -> None:
     """Reject clearly broken disturbance parameters (never the presets' findings).
 
+    Parameters
+    ----------
+    dist : Disturbance
+        The scenario's ``[disturbance]`` record (model, ``eta`` of Assumption 1, ``rate_bound``,
+        terms or value).
+
     Raises
     ------
     ScenarioError

@@ -588,7 +588,22 @@ def md(text: str):
 
 
 def fmt(x: Any, digits: int = 4) -> str:
-    """Compact number formatting for report text: ``digits`` significant digits."""
+    """Compact number formatting for report text: ``digits`` significant digits.
+
+    Parameters
+    ----------
+    x : object
+        A number (``None``, ``bool``, ``str`` and lists are handled too; anything else is
+        ``str(x)``).
+    digits : int, optional
+        Significant digits (4 by default); outside ``[1e-3, 1e5)`` scientific notation with
+        ``digits - 1`` decimals.
+
+    Returns
+    -------
+    str
+        ``"nan"``, the infinity signs for non-finite values, a dash for ``None``.
+    """
     if x is None:
         return "—"
     if isinstance(x, bool):

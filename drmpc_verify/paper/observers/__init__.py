@@ -70,7 +70,19 @@ __all__ = [
 
 
 def design_observer(obs: Observer) -> ObserverDesign:
-    """Design the observer of a scenario: DOB (14) as given, DOB (19) by placement or given ``L``."""
+    """Design the observer of a scenario: DOB (14) as given, DOB (19) by placement or given ``L``.
+
+    Parameters
+    ----------
+    obs : Observer
+        The scenario's ``[observer]`` record; its registered type does the design.
+
+    Returns
+    -------
+    ObserverDesign
+        The gain (``L1`` of (16), or ``L`` of (21) with ``W``, ``C`` of (18)) and the error
+        matrix of (15) or (22).
+    """
     return obs.type.design(obs)
 
 

@@ -131,7 +131,20 @@ def q1(xi: Any, L1: float, xp: Any = None) -> Any:
 
 
 def ell1(xi: Any, L1: float) -> np.ndarray:
-    """(16): ``l1 = dq1/dxi = L1 [cos th, sin th, y cos th - x sin th]``."""
+    """(16): ``l1 = dq1/dxi = L1 [cos th, sin th, y cos th - x sin th]``.
+
+    Parameters
+    ----------
+    xi : (3,) array_like
+        Follower pose ``xi_f = [x, y, theta]`` (m, m, rad).
+    L1 : float
+        Observer gain ``L1`` of (16) (1/s).
+
+    Returns
+    -------
+    (3,) ndarray
+        The row ``l1(xi)``; ``l1 B2 = L1`` gives the error dynamics (15).
+    """
     c, s = math.cos(xi[2]), math.sin(xi[2])
     return L1 * np.array([c, s, xi[1] * c - xi[0] * s])
 
