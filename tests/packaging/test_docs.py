@@ -64,7 +64,7 @@ def test_cli_reference_has_every_subcommand_and_option(site):
 
 @pytest.mark.slow
 def test_api_reference_has_every_public_name(site):
-    from tests.test_docstrings import PACKAGES
+    from tests.packaging.test_docstrings import PACKAGES
 
     html = (site / "api.html").read_text(encoding="utf-8")
     for pkg in PACKAGES:
