@@ -194,22 +194,10 @@ class _Rows:
     nhN: int
     im: tuple[int, ...]
     ip: tuple[int, ...]
-
-    @property
-    def nm(self) -> int:
-        return len(self.im)
-
-    @property
-    def np_(self) -> int:
-        return len(self.ip)
-
-    @property
-    def nq(self) -> int:
-        return max(self.np_, self.nhN)
-
-    @property
-    def nr(self) -> int:
-        return self.nm + self.nq
+    nm: int
+    np_: int
+    nq: int
+    nr: int
 
 
 def _row_classes(prob: StageProblem) -> _Rows:
@@ -222,7 +210,8 @@ def _row_classes(prob: StageProblem) -> _Rows:
     rows_u = set(ca.jacobian(hs, us).sparsity().row())
     im = tuple(i for i in range(prob.nh) if i in rows_u)
     ip = tuple(i for i in range(prob.nh) if i not in rows_u)
-    return _Rows(prob.nh, prob.nhN, im, ip)
+    nq = max(len(ip), prob.nhN)
+    return _Rows(prob.nh, prob.nhN, im, ip, len(im), len(ip), nq, len(im) + nq)
 
 
 def _cache_key(prob: StageProblem) -> str:
