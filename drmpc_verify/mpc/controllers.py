@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from drmpc_verify.errors import OptionError
+from drmpc_verify.registry import Registry
 
 __all__ = ["Controller", "register", "controller", "controller_names", "controllers_help"]
 
@@ -47,35 +47,30 @@ class Controller:
     compensates: bool
 
 
-_CONTROLLERS: dict[str, Controller] = {}
+_CONTROLLERS: Registry[Controller] = Registry("controller", "controller")
 
 
 def register(c: Controller) -> Controller:
     """Add ``c`` to the registry (names are unique)."""
-    if c.name in _CONTROLLERS:
-        raise ValueError(f"controller {c.name!r} is registered twice")
-    _CONTROLLERS[c.name] = c
-    return c
+    return _CONTROLLERS.add(c.name, c)
 
 
 def controller(name: str, *, option: str = "controller") -> Controller:
-    """The registered controller ``name``; :class:`OptionError` naming ``option`` otherwise."""
-    try:
-        return _CONTROLLERS[name]
-    except (KeyError, TypeError):
-        raise OptionError(option, name, controller_names()) from None
+    """The registered controller ``name``; :class:`~drmpc_verify.errors.OptionError` naming
+    ``option`` and listing :func:`controller_names` otherwise."""
+    return _CONTROLLERS.get(name, option=option)
 
 
 def controller_names() -> list[str]:
     """Names of the registered controllers, the default (``"drmpc"``) first."""
-    return list(_CONTROLLERS)
+    return _CONTROLLERS.names()
 
 
 def controllers_help(default: str = "drmpc") -> str:
     """``"drmpc (..., default), nominal (...), ..."``: the CLI's ``--controller`` help."""
     return ", ".join(
         f"{c.name} ({c.help}{', default' if c.name == default else ''})"
-        for c in _CONTROLLERS.values()
+        for _, c in _CONTROLLERS.items()
     )
 
 

@@ -66,6 +66,87 @@ CONTROLLERS = tuple(controller_names())
 SOLVERS = solver_names()
 
 
+def build_ocp(
+    scenario: Scenario,
+    constants: Problem1Constants | None = None,
+    *,
+    solver: str = "fast",
+    controller: str = "drmpc",
+    varrho: float | None = None,
+    eps: float | None = None,
+    integrator: str = "exact",
+    quadrature: str = "simpson",
+    substeps: int = 2,
+    state_constraint: str = "grid",
+    objective_scale: float = 100.0,
+    compile: bool | str = True,
+    newton_tol: float = 1e-10,
+    newton_max_iter: int = 10,
+    minmax_scenarios: tuple[float, ...] | None = None,
+) -> OCP:
+    """Build the OCP of ``controller`` for ``scenario`` once; solve it many times.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    constants : Problem1Constants, optional
+        From :func:`drmpc_verify.paper.terminal.problem1_constants`; computed from the
+        scenario (and ``varrho`` / ``eps`` overrides) when omitted.
+    solver : str
+        A backend of :mod:`drmpc_verify.mpc.solvers` (:data:`SOLVERS`; default ``"fast"``).
+    controller : {"drmpc", "nominal", "robust", "minmax"}
+    integrator, quadrature, substeps, state_constraint, objective_scale
+        Discretisation, see :mod:`drmpc_verify.mpc.transcription` and
+        :class:`~drmpc_verify.mpc.problem.TranscriptionOptions`.
+    compile : bool or "cached-only"
+        Compile the Newton solver's stage blocks to C (cached); ``"cached-only"``: use
+        compiled code only if it is in the cache (:func:`drmpc_verify.mpc.compile.compile_policy`,
+        which :func:`drmpc_verify.sim.simulate` applies to short runs).
+    newton_tol, newton_max_iter
+        Convergence test of the Newton solvers (``"fast"``, ``"riccati"``, ``"ssn"``).
+    minmax_scenarios : tuple of float, optional
+        Disturbance scenarios of the min-max baseline (default ``(-eta, 0, eta)``).
+
+    Returns
+    -------
+    OCP
+    """
+    from drmpc_verify.validation import check_integer, check_number
+
+    lookup_controller(controller)
+    get_solver(solver)
+    if varrho is not None:
+        check_number(
+            "varrho", varrho, nonneg=True, below=scenario.robot.a, below_name="robot.a", ref="(26)"
+        )
+    if eps is not None:
+        check_number("eps", eps, positive=True, ref="(28)")
+    check_integer("substeps", substeps, minimum=1)
+    check_number("objective_scale", objective_scale, positive=True)
+    if constants is None:
+        from drmpc_verify.certify.constants import problem1_constants
+
+        constants = problem1_constants(scenario, varrho=varrho, eps=eps)
+    opts = TranscriptionOptions(
+        integrator=integrator,
+        quadrature=quadrature,
+        substeps=substeps,
+        state_constraint=state_constraint,
+        objective_scale=objective_scale,
+    )
+    return OCP(
+        scenario,
+        constants,
+        controller=controller,
+        solver=solver,
+        options=opts,
+        compile=compile,
+        newton_tol=newton_tol,
+        newton_max_iter=newton_max_iter,
+        minmax_scenarios=minmax_scenarios,
+    )
+
+
 def _ro(a: Any) -> np.ndarray:
     out = np.array(a, dtype=float)
     out.setflags(write=False)
@@ -650,84 +731,3 @@ def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
     from drmpc_verify.jsonio import jsonable
 
     return jsonable(dict(d))
-
-
-def build_ocp(
-    scenario: Scenario,
-    constants: Problem1Constants | None = None,
-    *,
-    solver: str = "fast",
-    controller: str = "drmpc",
-    varrho: float | None = None,
-    eps: float | None = None,
-    integrator: str = "exact",
-    quadrature: str = "simpson",
-    substeps: int = 2,
-    state_constraint: str = "grid",
-    objective_scale: float = 100.0,
-    compile: bool | str = True,
-    newton_tol: float = 1e-10,
-    newton_max_iter: int = 10,
-    minmax_scenarios: tuple[float, ...] | None = None,
-) -> OCP:
-    """Build the OCP of ``controller`` for ``scenario`` once; solve it many times.
-
-    Parameters
-    ----------
-    scenario : Scenario
-    constants : Problem1Constants, optional
-        From :func:`drmpc_verify.paper.terminal.problem1_constants`; computed from the
-        scenario (and ``varrho`` / ``eps`` overrides) when omitted.
-    solver : str
-        A backend of :mod:`drmpc_verify.mpc.solvers` (:data:`SOLVERS`; default ``"fast"``).
-    controller : {"drmpc", "nominal", "robust", "minmax"}
-    integrator, quadrature, substeps, state_constraint, objective_scale
-        Discretisation, see :mod:`drmpc_verify.mpc.transcription` and
-        :class:`~drmpc_verify.mpc.problem.TranscriptionOptions`.
-    compile : bool or "cached-only"
-        Compile the Newton solver's stage blocks to C (cached); ``"cached-only"``: use
-        compiled code only if it is in the cache (:func:`drmpc_verify.mpc.compile.compile_policy`,
-        which :func:`drmpc_verify.sim.simulate` applies to short runs).
-    newton_tol, newton_max_iter
-        Convergence test of the Newton solvers (``"fast"``, ``"riccati"``, ``"ssn"``).
-    minmax_scenarios : tuple of float, optional
-        Disturbance scenarios of the min-max baseline (default ``(-eta, 0, eta)``).
-
-    Returns
-    -------
-    OCP
-    """
-    from drmpc_verify.validation import check_integer, check_number
-
-    lookup_controller(controller)
-    get_solver(solver)
-    if varrho is not None:
-        check_number(
-            "varrho", varrho, nonneg=True, below=scenario.robot.a, below_name="robot.a", ref="(26)"
-        )
-    if eps is not None:
-        check_number("eps", eps, positive=True, ref="(28)")
-    check_integer("substeps", substeps, minimum=1)
-    check_number("objective_scale", objective_scale, positive=True)
-    if constants is None:
-        from drmpc_verify.certify.constants import problem1_constants
-
-        constants = problem1_constants(scenario, varrho=varrho, eps=eps)
-    opts = TranscriptionOptions(
-        integrator=integrator,
-        quadrature=quadrature,
-        substeps=substeps,
-        state_constraint=state_constraint,
-        objective_scale=objective_scale,
-    )
-    return OCP(
-        scenario,
-        constants,
-        controller=controller,
-        solver=solver,
-        options=opts,
-        compile=compile,
-        newton_tol=newton_tol,
-        newton_max_iter=newton_max_iter,
-        minmax_scenarios=minmax_scenarios,
-    )

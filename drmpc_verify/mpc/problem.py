@@ -83,6 +83,98 @@ STATE_CONSTRAINT_NODES = ("grid", "substeps")
 BIG = 1e20  # stands for an infinite bound inside the Newton solver
 
 
+def problem1(
+    scenario: Scenario, constants: Problem1Constants, opts: TranscriptionOptions | None = None
+) -> StageProblem:
+    """Problem 1 (23)-(28) as a :class:`StageProblem` (see the module docstring).
+
+    Raises
+    ------
+    ScenarioError
+        If ``r <= 0`` (then (27) and Lemma 1's region are empty) or ``varrho >= a``.
+    """
+    opts = opts or TranscriptionOptions()
+    a = scenario.robot.a
+    vrho, r, eps = constants.varrho, constants.r, constants.eps
+    if not (0.0 <= vrho < a):
+        raise ScenarioError("varrho", vrho, f"0 <= varrho < robot.a = {a!r}", "(26)")
+    if not r > 0:
+        raise ScenarioError(
+            "r", r, "> 0 (r = (a - varrho)(1 - lambda_r)/sqrt(k1^2 + k2^2))", "Problem 1"
+        )
+    if not eps > 0:
+        raise ScenarioError("eps", eps, "> 0", "(28)")
+    if constants.tightening == "shift":
+        shift, c_in = vrho, 1.0
+    else:
+        shift, c_in = 0.0, 1.0 - vrho / a
+    rho_N = min(eps, r)
+    return _chain_problem(
+        "problem1",
+        scenario,
+        opts,
+        alpha_shift=shift,
+        c_input=c_in,
+        state_radius=r,
+        terminal_radius=rho_N,
+        terminal_row="terminal(28)",
+        info={
+            "input_set": f"tightened-{constants.tightening}",
+            "input_shift": shift,
+            "input_level": c_in,
+            "state_constraint": True,
+            "r": r,
+            "eps": eps,
+            "terminal_radius": rho_N,
+            "varrho": vrho,
+        },
+    )
+
+
+def robust_problem(
+    scenario: Scenario, constants: Problem1Constants, opts: TranscriptionOptions | None = None
+) -> StageProblem:
+    """Restricted-constraint robust MPC in the spirit of [34] (see the module docstring).
+
+    Raises
+    ------
+    ScenarioError
+        If the tightened terminal radius ``eps - eta T`` is not positive.
+    """
+    opts = opts or TranscriptionOptions()
+    eps = constants.eps
+    eta, T = scenario.disturbance.eta, scenario.horizon.T
+    radius = eps - eta * T
+    if not radius > 0:
+        raise ScenarioError(
+            "eps",
+            eps,
+            f"> eta T = {eta * T!r} so that the restricted terminal set "
+            "||p_rf(t_k+T)|| <= eps - eta T is not empty",
+            "robust MPC [34]",
+        )
+    return _chain_problem(
+        "robust",
+        scenario,
+        opts,
+        alpha_shift=0.0,
+        c_input=1.0,
+        state_radius=None,
+        terminal_radius=radius,
+        terminal_row="terminal(restricted)",
+        info={
+            "input_set": "U",
+            "input_shift": 0.0,
+            "input_level": 1.0,
+            "state_constraint": False,
+            "eps": eps,
+            "terminal_radius": radius,
+            "tightening_rate": eta,
+            "reachable_error_bound": "beta(s) = eta s",
+        },
+    )
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class TranscriptionOptions:
     """How the continuous-time problem is discretised (see :mod:`.transcription`)."""
@@ -389,96 +481,4 @@ def _chain_problem(
         sigma=opts.objective_scale,
         options=opts,
         info=info,
-    )
-
-
-def problem1(
-    scenario: Scenario, constants: Problem1Constants, opts: TranscriptionOptions | None = None
-) -> StageProblem:
-    """Problem 1 (23)-(28) as a :class:`StageProblem` (see the module docstring).
-
-    Raises
-    ------
-    ScenarioError
-        If ``r <= 0`` (then (27) and Lemma 1's region are empty) or ``varrho >= a``.
-    """
-    opts = opts or TranscriptionOptions()
-    a = scenario.robot.a
-    vrho, r, eps = constants.varrho, constants.r, constants.eps
-    if not (0.0 <= vrho < a):
-        raise ScenarioError("varrho", vrho, f"0 <= varrho < robot.a = {a!r}", "(26)")
-    if not r > 0:
-        raise ScenarioError(
-            "r", r, "> 0 (r = (a - varrho)(1 - lambda_r)/sqrt(k1^2 + k2^2))", "Problem 1"
-        )
-    if not eps > 0:
-        raise ScenarioError("eps", eps, "> 0", "(28)")
-    if constants.tightening == "shift":
-        shift, c_in = vrho, 1.0
-    else:
-        shift, c_in = 0.0, 1.0 - vrho / a
-    rho_N = min(eps, r)
-    return _chain_problem(
-        "problem1",
-        scenario,
-        opts,
-        alpha_shift=shift,
-        c_input=c_in,
-        state_radius=r,
-        terminal_radius=rho_N,
-        terminal_row="terminal(28)",
-        info={
-            "input_set": f"tightened-{constants.tightening}",
-            "input_shift": shift,
-            "input_level": c_in,
-            "state_constraint": True,
-            "r": r,
-            "eps": eps,
-            "terminal_radius": rho_N,
-            "varrho": vrho,
-        },
-    )
-
-
-def robust_problem(
-    scenario: Scenario, constants: Problem1Constants, opts: TranscriptionOptions | None = None
-) -> StageProblem:
-    """Restricted-constraint robust MPC in the spirit of [34] (see the module docstring).
-
-    Raises
-    ------
-    ScenarioError
-        If the tightened terminal radius ``eps - eta T`` is not positive.
-    """
-    opts = opts or TranscriptionOptions()
-    eps = constants.eps
-    eta, T = scenario.disturbance.eta, scenario.horizon.T
-    radius = eps - eta * T
-    if not radius > 0:
-        raise ScenarioError(
-            "eps",
-            eps,
-            f"> eta T = {eta * T!r} so that the restricted terminal set "
-            "||p_rf(t_k+T)|| <= eps - eta T is not empty",
-            "robust MPC [34]",
-        )
-    return _chain_problem(
-        "robust",
-        scenario,
-        opts,
-        alpha_shift=0.0,
-        c_input=1.0,
-        state_radius=None,
-        terminal_radius=radius,
-        terminal_row="terminal(restricted)",
-        info={
-            "input_set": "U",
-            "input_shift": 0.0,
-            "input_level": 1.0,
-            "state_constraint": False,
-            "eps": eps,
-            "terminal_radius": radius,
-            "tightening_rate": eta,
-            "reachable_error_bound": "beta(s) = eta s",
-        },
     )

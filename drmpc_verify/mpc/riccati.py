@@ -188,16 +188,13 @@ class _Rows:
     """Row classes of a stage (module docstring): ``im`` mixed rows (they depend on ``u_j``,
     e.g. (26)), ``ip`` pure state rows (e.g. (27)); ``nq`` rows written through the dynamics
     of a stage (pure state rows of the next stage or the terminal rows (28), padded),
-    ``nr = len(im) + nq`` rows of a stage QP."""
+    so ``len(im) + nq`` rows in a stage QP."""
 
     nh: int
     nhN: int
     im: tuple[int, ...]
     ip: tuple[int, ...]
-    nm: int
-    np_: int
     nq: int
-    nr: int
 
 
 def _row_classes(prob: StageProblem) -> _Rows:
@@ -211,7 +208,7 @@ def _row_classes(prob: StageProblem) -> _Rows:
     im = tuple(i for i in range(prob.nh) if i in rows_u)
     ip = tuple(i for i in range(prob.nh) if i not in rows_u)
     nq = max(len(ip), prob.nhN)
-    return _Rows(prob.nh, prob.nhN, im, ip, len(im), len(ip), nq, len(im) + nq)
+    return _Rows(prob.nh, prob.nhN, im, ip, nq)
 
 
 def _cache_key(prob: StageProblem) -> str:
@@ -270,12 +267,12 @@ def _stage_functions(prob: StageProblem, R: _Rows) -> tuple[Any, Any]:
         k.H,
         k.gL,
         c,
-        k.Jh[im, :] if R.nm else ca.SX.zeros(0, 5),
-        act[im] if R.nm else ca.SX.zeros(0),
-        e[im] if R.nm else ca.SX.zeros(0),
-        _pad(k.Jh[ip, :3], nq) if R.np_ else ca.SX.zeros(nq, 3),
-        _pad(act[ip], nq) if R.np_ else ca.SX.zeros(nq),
-        _pad(e[ip], nq) if R.np_ else ca.SX.zeros(nq),
+        k.Jh[im, :] if im else ca.SX.zeros(0, 5),
+        act[im] if im else ca.SX.zeros(0),
+        e[im] if im else ca.SX.zeros(0),
+        _pad(k.Jh[ip, :3], nq) if ip else ca.SX.zeros(nq, 3),
+        _pad(act[ip], nq) if ip else ca.SX.zeros(nq),
+        _pad(e[ip], nq) if ip else ca.SX.zeros(nq),
         k.Jh[:, :3].T,  # Jx' of every row (multipliers of the dynamics)
     ]
     ins = [z, xn, lam, lamn, mu, s, lb, ub, xr]
@@ -314,7 +311,7 @@ def _riccati_step(R: _Rows) -> Any:
     multipliers ``Kmu dx + kmu``."""
     import casadi as ca
 
-    nm, nq = R.nm, R.nq
+    nm, nq = len(R.im), R.nq
     P, p = ca.SX.sym("P", 3, 3), ca.SX.sym("p", 3)
     A, B = ca.SX.sym("A", 3, 3), ca.SX.sym("B", 3, 2)
     Hs, g, cs = ca.SX.sym("H", 5, 5), ca.SX.sym("g", 5), ca.SX.sym("c", 3)
@@ -355,7 +352,8 @@ def _forward_step(R: _Rows) -> Any:
     dx, A, B = ca.SX.sym("dx", 3), ca.SX.sym("A", 3, 3), ca.SX.sym("B", 3, 2)
     cs = ca.SX.sym("c", 3)
     Ks, ks = ca.SX.sym("K", 2, 3), ca.SX.sym("k", 2)
-    Kmus, kmus = ca.SX.sym("Kmu", R.nr, 3), ca.SX.sym("kmu", R.nr)
+    nr = len(R.im) + R.nq  # rows of a stage QP
+    Kmus, kmus = ca.SX.sym("Kmu", nr, 3), ca.SX.sym("kmu", nr)
     du = Ks @ dx + ks
     return ca.Function(
         "ric_fwd",
@@ -428,10 +426,11 @@ def _row_multipliers(R: _Rows, N: int, MUr: Any) -> tuple[Any, Any]:
     zero) and of the terminal rows (stage ``N-1``'s pushed rows)."""
     import casadi as ca
 
-    mu_m = MUr[: R.nm, :]
-    mu_q = MUr[R.nm :, :]
-    if R.np_:
-        mu_p = ca.horzcat(ca.MX.zeros(R.np_, 1), mu_q[: R.np_, : N - 1])
+    nm, np_ = len(R.im), len(R.ip)
+    mu_m = MUr[:nm, :]
+    mu_q = MUr[nm:, :]
+    if np_:
+        mu_p = ca.horzcat(ca.MX.zeros(np_, 1), mu_q[:np_, : N - 1])
     rows = [mu_m[R.im.index(i), :] if i in R.im else mu_p[R.ip.index(i), :] for i in range(R.nh)]
     MUn = ca.vertcat(*rows) if R.nh else ca.MX.zeros(0, N)
     return MUn, mu_q[: R.nhN, N - 1]
@@ -467,7 +466,7 @@ def _iteration_functions(
 
     dZ, dxN, LAMn, MUn, MUNn = _sweeps(R, N, Zm, XI0m, d, t)
     # a pure state row active at stage 0 cannot be handled here (x_0 is fixed)
-    bad0 = ca.mmax(d[9][:, 0]) if R.np_ else ca.MX(0)
+    bad0 = ca.mmax(d[9][:, 0]) if len(R.ip) else ca.MX(0)
     res = residual(d[12], d[13], d[14], t[6], t[7])
     blocks = ca.Function(
         "ric_iter_blocks",

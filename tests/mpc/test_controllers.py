@@ -54,3 +54,16 @@ def test_simulate_help_lists_the_registered_controllers_as_the_registry_says():
     # the CLI keeps the text literal (no mpc import at start-up); it must say what the registry says
     assert " ".join(opt.help.split()) == controllers_help()
     assert opt.default == controller_names()[0]
+
+
+def test_the_controller_registry_refuses_a_second_entry_and_names_the_choices():
+    from drmpc_verify.mpc.controllers import Controller, register
+
+    drmpc = controller("drmpc")
+    with pytest.raises(ValueError, match="controller 'drmpc' is already registered"):
+        register(Controller(**{**{f: getattr(drmpc, f) for f in drmpc.__slots__}, "help": "x"}))
+    assert controller("drmpc") is drmpc
+    with pytest.raises(OptionError) as info:
+        controller(["not", "hashable"], option="--controller")
+    assert info.value.option == "--controller"
+    assert info.value.allowed == controller_names() == ["drmpc", "nominal", "robust", "minmax"]

@@ -57,7 +57,7 @@ def test_a_registered_backend_is_offered():
 
             register_solver(Other())
     finally:
-        R._BACKENDS.pop("dummy-test", None)
+        R._BACKENDS.remove("dummy-test")
     assert "dummy-test" not in solver_names()
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING
 
-from drmpc_verify.errors import OptionError
+from drmpc_verify.registry import Registry
 
 if TYPE_CHECKING:
     from drmpc_verify.mpc.solvers._base import SolverBackend
@@ -30,19 +30,21 @@ BACKEND_MODULES: tuple[str, ...] = (
     "drmpc_verify.mpc.solvers.ssn",
 )
 
-_BACKENDS: dict[str, SolverBackend] = {}
+
+def _rank(backend: SolverBackend) -> int:
+    # in the order of BACKEND_MODULES whatever the import order (fast imports riccati and
+    # ssn); backends registered from elsewhere follow in the order they were registered
+    mods = BACKEND_MODULES
+    mod = type(backend).__module__
+    return mods.index(mod) if mod in mods else len(mods)
+
+
+_BACKENDS: Registry[SolverBackend] = Registry("solver backend", "solver", order=_rank)
 
 
 def register_solver(backend: SolverBackend) -> SolverBackend:
     """Register ``backend`` under ``backend.name`` (unique)."""
-    name = backend.name
-    if not name:
-        raise ValueError("a solver backend needs a name")
-    old = _BACKENDS.get(name)
-    if old is not None and type(old) is not type(backend):
-        raise ValueError(f"solver {name!r} is already registered ({type(old).__name__})")
-    _BACKENDS[name] = backend
-    return backend
+    return _BACKENDS.add(backend.name, backend, replace_same_type=True)
 
 
 def _load() -> None:
@@ -53,21 +55,17 @@ def _load() -> None:
 def available_solvers() -> dict[str, SolverBackend]:
     """Name -> backend, in the order of :data:`BACKEND_MODULES`."""
     _load()
-    # in the order of BACKEND_MODULES whatever the import order (fast imports riccati and
-    # ssn); backends registered from elsewhere follow in the order they were registered
-    rank = {m: i for i, m in enumerate(BACKEND_MODULES)}
-    items = sorted(_BACKENDS.items(), key=lambda kv: rank.get(type(kv[1]).__module__, len(rank)))
-    return dict(items)
+    return dict(_BACKENDS.items())
 
 
 def solver_names() -> tuple[str, ...]:
     """The names of the registered backends (the choices of ``solver=`` / ``--solver``)."""
-    return tuple(available_solvers())
+    _load()
+    return tuple(_BACKENDS.names())
 
 
 def get_solver(name: object, *, field: str = "solver") -> SolverBackend:
-    """The backend called ``name``; an :class:`OptionError` naming the choices otherwise."""
-    backends = available_solvers()
-    if not isinstance(name, str) or name not in backends:
-        raise OptionError(field, name, list(backends))
-    return backends[name]
+    """The backend called ``name``; an :class:`~drmpc_verify.errors.OptionError` naming the
+    choices otherwise."""
+    _load()
+    return _BACKENDS.get(name, option=field)
