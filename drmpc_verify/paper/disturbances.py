@@ -331,7 +331,23 @@ def check_disturbance(dist: Disturbance) -> None:
 
 
 def signal_from_scenario(scenario: Scenario) -> SumOfSines:
-    """The disturbance signal the scenario describes (see the module docstring)."""
+    """The disturbance signal the scenario describes (see the module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario; its ``[disturbance]`` table is checked (:func:`check_disturbance`).
+
+    Returns
+    -------
+    SumOfSines
+        ``kind`` ``"harmonic"`` (the terms of (33)), ``"constant"`` or ``"bounded-random"``.
+
+    Raises
+    ------
+    ScenarioError
+        On broken disturbance parameters.
+    """
     dist = scenario.disturbance
     check_disturbance(dist)
     if dist.model == "harmonic":

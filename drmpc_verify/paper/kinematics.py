@@ -181,6 +181,11 @@ def reference_pose(t, pose0, vr: float, wr: float) -> np.ndarray:
         Times since the initial pose.
     pose0 : (3,) array_like
         ``[x_r(0), y_r(0), theta_r(0)]``.
+    vr : float
+        Reference forward speed ``v_r`` (m/s).
+    wr : float
+        Reference turn rate ``omega_r`` (rad/s); the straight-line formula is used when
+        ``|wr| max(1, max|t|) < 1e-12``.
 
     Returns
     -------
@@ -370,6 +375,24 @@ def constraint_index(u, a: float, rho: float):
     """Constraint index ``|v|/a + |w|/b`` of (2), ``b = a / rho`` (<= 1 means ``u`` in U).
 
     Works on ``(2,)`` or ``(n, 2)`` arrays.
+
+    Parameters
+    ----------
+    u : (2,) or (n, 2) array_like
+        Input(s) ``[v, omega]`` (m/s, rad/s).
+    a : float
+        Forward-speed limit ``a`` of (2) (m/s).
+    rho : float
+        Half the wheel base (m).
+
+    Returns
+    -------
+    float or (n,) ndarray
+        The index, row by row.
+
+    Notes
+    -----
+    Implements the input set (2).
     """
     u = np.asarray(u, dtype=float)
     b = a / rho

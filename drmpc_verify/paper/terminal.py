@@ -41,6 +41,17 @@ def gain_interval(p: float, q: float) -> tuple[float, float] | None:
 
     Returns ``None`` when ``p q >= 1/4`` (no admissible gain).
 
+    Parameters
+    ----------
+    p, q : float
+        Input and state weights ``p_i``, ``q_i`` of the cost (10) (diagonal entries of ``P``,
+        ``Q``).
+
+    Returns
+    -------
+    (float, float) or None
+        The interval's ends (1/s).
+
     Notes
     -----
     Implements the gain condition of Lemma 1,

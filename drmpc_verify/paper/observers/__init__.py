@@ -87,7 +87,17 @@ def design_observer(obs: Observer) -> ObserverDesign:
 
 
 def scenario_observer(scenario: Scenario) -> ObserverDesign:
-    """Shortcut: :func:`design_observer` of ``scenario.observer``."""
+    """Shortcut: :func:`design_observer` of ``scenario.observer``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario whose ``[observer]`` record is designed.
+
+    Returns
+    -------
+    ObserverDesign
+    """
     return design_observer(scenario.observer)
 
 
@@ -97,5 +107,15 @@ def error_matrix_exact(design: ObserverDesign) -> list[list[Any]]:
     Nothing is rounded: ``W - L C`` from the exactly placed gain (or the scenario's floats);
     the certificate encloses it in arb.  Dispatches to
     :meth:`ObserverType.error_matrix_exact` of the design's observer type.
+
+    Parameters
+    ----------
+    design : ObserverDesign
+        A designed observer (:func:`design_observer`).
+
+    Returns
+    -------
+    list of list of fractions.Fraction
+        ``[[-L1]]`` for DOB (14) (the scalar (15)), ``W - L C`` for DOB (19) (22).
     """
     return design.type.error_matrix_exact(design)

@@ -308,6 +308,18 @@ def pbh_margin(W: np.ndarray, C: np.ndarray) -> float:
 
     Positive iff ``(C, W)`` is observable; since every eigenvalue of W is on the
     imaginary axis, observable == detectable here (Proposition 2).
+
+    Parameters
+    ----------
+    W : (2m, 2m) ndarray
+        Exosystem matrix of (18).
+    C : (2m,) ndarray
+        Output row of (18).
+
+    Returns
+    -------
+    float
+        ``min_lambda sigma_min([lambda I - W; C])`` (``> 0``: observable).
     """
     n = W.shape[0]
     out = math.inf
@@ -328,6 +340,30 @@ def place_gain(
     system give the same ``L``; ``method="control"`` uses the latter (its
     import costs about a second, which the fast ``certify`` path avoids).
     The tests check that both agree.
+
+    Parameters
+    ----------
+    W : (2m, 2m) ndarray
+        Exosystem matrix of (18).
+    C : (2m,) ndarray
+        Output row of (18).
+    poles : sequence of complex
+        Wanted eigenvalues of ``W - L C`` (``2m`` of them, complex ones in conjugate pairs);
+        ``[-1, -2, -1.5, -3]`` in Sec. VI.
+    method : {"ackermann", "control"}, optional
+        Ackermann's formula (default) or python-control's ``place``.
+
+    Returns
+    -------
+    (2m,) ndarray
+        The gain ``L`` (the paper prints ``[5.2000, 6.5653, 3.3807, 2.3000]``).
+
+    Raises
+    ------
+    OptionError
+        On an unknown ``method``.
+    ScenarioError
+        If the poles cannot be placed (e.g. ``(C, W)`` not observable).
 
     Notes
     -----

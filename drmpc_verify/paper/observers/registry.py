@@ -24,6 +24,18 @@ _TYPES: dict[str, ObserverType] = {}
 def observer_type(name: str, *, option: str = "observer.type") -> ObserverType:
     """The registered observer type called ``name``.
 
+    Parameters
+    ----------
+    name : str
+        A registered name (``"dob14"``, ``"dob19"``, ...).
+    option : str, optional
+        The option or field named in the error message (``"observer.type"`` by default).
+
+    Returns
+    -------
+    ObserverType
+        The registered instance.
+
     Raises
     ------
     OptionError
@@ -51,6 +63,21 @@ def register(cls: _T) -> _T:
 
     Methods that override the protocol without a docstring of their own get the
     protocol's (the registered type's API reads as the protocol's).
+
+    Parameters
+    ----------
+    cls : type
+        An :class:`ObserverType` subclass with a unique ``name``.
+
+    Returns
+    -------
+    type
+        ``cls`` itself (so it can be used as a decorator).
+
+    Raises
+    ------
+    ValueError
+        If a type of that name is already registered.
     """
     name = cls.name
     if name in _TYPES:
