@@ -32,6 +32,7 @@ toolkit that a report needs exists yet) and :func:`load_scenarios`.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -371,10 +372,8 @@ def build_reports(
     tmp = Path(tempfile.mkdtemp(prefix=".report-build-", dir=out))
     try:
         params = _parameters(tmp, scenarios, label, quick, duration)
-        built = [
-            _build_one(f"[{k}/{len(names)}] {name}", name, nb_dir, params, tmp, timeout, progress)
-            for k, name in enumerate(names, start=1)
-        ]
+        job = _Job(nb_dir=nb_dir, tmp=tmp, params=params, timeout=timeout, progress=progress)
+        built = [job.build(f"[{k}/{len(names)}] {n}", n) for k, n in enumerate(names, start=1)]
         results = _install(built, out, tmp, label, quick)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -479,58 +478,54 @@ def _parameters(
     }
 
 
-#: One executed and exported notebook before it is moved into place:
-#: ``(name, title, html in the build folder, summary, seconds, code cells, figures)``.
-_Built = tuple[str, str, Path, dict[str, Any], float, int, int]
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _Job:
+    """What the notebooks of one build share: their folder, the build folder, the parameters
+    cell, the per-cell timeout and the progress callback."""
 
+    nb_dir: Path
+    tmp: Path
+    params: dict[str, Any]
+    timeout: int
+    progress: Callable[[str], None] | None
 
-def _build_one(
-    step: str,
-    name: str,
-    nb_dir: Path,
-    params: dict[str, Any],
-    tmp: Path,
-    timeout: int,
-    progress: Callable[[str], None] | None,
-) -> _Built:
-    """Execute notebook ``name`` and export it as ``tmp/<name>.html`` (``step``: the prefix of
-    the progress lines)."""
-    title = NOTEBOOKS.get(name, (name, ""))[0]
-    _say(progress, f"{step}: executing {nb_dir / (name + '.py')}")
-    t0 = time.perf_counter()
-    nb, _ = _execute(name, nb_dir / f"{name}.py", params, tmp / "work", timeout, progress)
-    summary = _extract_summary(nb)
-    figs = _count_figures(nb)
-    cells = sum(1 for c in nb.cells if c.cell_type == "code")
-    _say(progress, f"{step}: exporting HTML ({figs} figures)")
-    html = _export_html(nb, f"{title} — drmpc_verify")
-    (tmp / f"{name}.html").write_text(html, encoding="utf-8")
-    dt = time.perf_counter() - t0
-    _say(progress, f"{step}: done in {dt:.1f} s — {summary.get('line', '(no summary)')}")
-    return (name, title, tmp / f"{name}.html", summary, dt, cells, figs)
+    def build(self, step: str, name: str) -> ReportResult:
+        """Execute notebook ``name`` and export it as ``<build folder>/<name>.html`` (``step``:
+        the prefix of the progress lines); the result names that file until it is installed."""
+        title = NOTEBOOKS.get(name, (name, ""))[0]
+        path = self.nb_dir / f"{name}.py"
+        _say(self.progress, f"{step}: executing {path}")
+        t0 = time.perf_counter()
+        nb, _ = _execute(name, path, self.params, self.tmp / "work", self.timeout, self.progress)
+        summary = _extract_summary(nb)
+        figs = _count_figures(nb)
+        _say(self.progress, f"{step}: exporting HTML ({figs} figures)")
+        html = self.tmp / f"{name}.html"
+        html.write_text(_export_html(nb, f"{title} — drmpc_verify"), encoding="utf-8")
+        dt = time.perf_counter() - t0
+        _say(self.progress, f"{step}: done in {dt:.1f} s — {summary.get('line', '(no summary)')}")
+        return ReportResult(
+            name=name,
+            title=title,
+            html=html,
+            summary=summary,
+            seconds=dt,
+            cells=sum(1 for c in nb.cells if c.cell_type == "code"),
+            figures=figs,
+        )
 
 
 def _install(
-    built: Sequence[_Built], out: Path, tmp: Path, label: str, quick: bool
+    built: Sequence[ReportResult], out: Path, tmp: Path, label: str, quick: bool
 ) -> list[ReportResult]:
     """Everything succeeded: move the reports into ``out``, then the index (``index.json``,
     ``index.html``, merged with the entries of reports built before and not rebuilt now)."""
     results = []
     entries = []
-    for name, title, p, summary, dt, cells, figs in built:
-        dest = out / p.name
-        os.replace(p, dest)
-        results.append(
-            ReportResult(
-                name=name,
-                title=title,
-                html=dest,
-                summary=summary,
-                seconds=dt,
-                cells=cells,
-                figures=figs,
-            )
-        )
+    for r in built:
+        dest = out / r.html.name
+        os.replace(r.html, dest)
+        results.append(dataclasses.replace(r, html=dest))
         entries.append({**results[-1].to_dict(), "source": label, "quick": bool(quick)})
     merged = _merged_entries(out, entries, list(NOTEBOOKS))
     index_json = (
