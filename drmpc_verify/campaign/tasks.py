@@ -98,6 +98,8 @@ def exit_with_parent(parent: int | None = None, period: float = WATCHDOG_PERIOD_
     parent : int, optional
         The pid of the parent as the parent saw it (default: ``os.getppid()`` now); a
         worker whose parent already differs exits at once.
+    period : float, optional
+        Seconds between two checks of the daemon thread (0.5 by default).
     """
     import signal
     import threading

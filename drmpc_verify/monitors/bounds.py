@@ -144,6 +144,12 @@ def bound_49(
         ``int_{t_k}^{t_{k+1}} ||p*(tau|t_k)||_Q^2``.
     q2 : float
         ``q^2`` (see :data:`Q_READINGS`).
+    a : float
+        Forward-speed limit ``a`` of (2) (m/s).
+    T, delta : float
+        Prediction horizon and sampling period (s).
+    eps, r : float
+        Terminal-region radius of (28) and state-constraint radius of (27)-(28) (m).
 
     Notes
     -----

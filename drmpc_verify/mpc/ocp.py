@@ -106,6 +106,9 @@ def build_ocp(
         Convergence test of the Newton solvers (``"fast"``, ``"riccati"``, ``"ssn"``).
     minmax_scenarios : tuple of float, optional
         Disturbance scenarios of the min-max baseline (default ``(-eta, 0, eta)``).
+    varrho, eps : float, optional
+        Overrides of the design's ``varrho`` (m/s) and ``eps`` (m) when ``constants`` is
+        omitted (the tightening (26) and the terminal region (28)).
 
     Returns
     -------

@@ -181,6 +181,8 @@ def sec6_claims(
     baselines : mapping controller -> result, optional
         Runs of ``"robust"`` and ``"minmax"`` (Figs. 9-10), compared with the DRMPC run
         ``reference_run`` (default: the last DOB (19) run, else the last run).
+    reference_run : str, optional
+        Name in ``drmpc_runs`` of the DRMPC run the baselines are compared with.
 
     Notes
     -----

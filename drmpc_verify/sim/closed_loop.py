@@ -72,6 +72,20 @@ def default_substeps(scenario: Scenario) -> int:
 def steps_for(scenario: Scenario, duration: float | None) -> tuple[float, int]:
     """Validate ``duration`` (default: the scenario's) and return ``(duration, K)``.
 
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (its ``horizon.delta`` and ``simulation.duration``).
+    duration : float or None
+        Simulated time (s); ``None``: the scenario's.
+
+    Returns
+    -------
+    duration : float
+        The validated duration (s).
+    K : int
+        Number of sampling steps, ``duration / delta``.
+
     Raises
     ------
     ScenarioError
