@@ -715,17 +715,17 @@ def preset(name: str) -> Scenario:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file (``"-"``: standard input).
+    """Read and validate a scenario TOML file.
 
     Parameters
     ----------
     path : str or Path
-        The scenario TOML file, or ``"-"`` for standard input.
+        The file; ``"-"`` reads standard input.
 
     Returns
     -------
     Scenario
-        Validated.
+        Built by :meth:`Scenario.from_dict` from the file's tables.
 
     Raises
     ------
