@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from drmpc_verify.arrays import readonly as _ro
 from drmpc_verify.jsonio import decode_float, jsonable, jsonable_float
 
 if TYPE_CHECKING:
@@ -29,12 +30,6 @@ def _jf(x: Any) -> Any:
 def _unjf(x: Any) -> float:
     """Back from :func:`_jf`: ``None`` (absent) is NaN; ``"inf"``/``"-inf"``/``"nan"`` floats."""
     return math.nan if x is None else float(decode_float(x))
-
-
-def _ro(a: Any) -> np.ndarray:
-    out = np.array(a, dtype=float, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from drmpc_verify.arrays import readonly as _ro
 from drmpc_verify.errors import OptionError
 from drmpc_verify.mpc.backends import quiet_stdout
 from drmpc_verify.mpc.controllers import controller as lookup_controller
@@ -137,23 +138,16 @@ def build_ocp(
         state_constraint=state_constraint,
         objective_scale=objective_scale,
     )
+    newton = NewtonOptions(compile=compile, tol=newton_tol, max_iter=newton_max_iter)
     return OCP(
         scenario,
         constants,
         controller=controller,
         solver=solver,
         options=opts,
-        compile=compile,
-        newton_tol=newton_tol,
-        newton_max_iter=newton_max_iter,
+        newton=newton,
         minmax_scenarios=minmax_scenarios,
     )
-
-
-def _ro(a: Any) -> np.ndarray:
-    out = np.array(a, dtype=float)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -244,9 +238,7 @@ class OCP:
         controller: str,
         solver: str,
         options: TranscriptionOptions,
-        compile: bool | str = True,
-        newton_tol: float = 1e-10,
-        newton_max_iter: int = 10,
+        newton: NewtonOptions | None = None,
         minmax_scenarios: tuple[float, ...] | None = None,
     ) -> None:
         self.ctl = lookup_controller(controller)
@@ -278,9 +270,7 @@ class OCP:
         self._ssn_options: NewtonOptions | None = None  # ssn built on first use
         self.compiled = "n/a"
         if self.ctl.chain:
-            self._build_chain(
-                NewtonOptions(compile=compile, tol=newton_tol, max_iter=newton_max_iter)
-            )
+            self._build_chain(newton or NewtonOptions())
         else:
             self._build_minmax(minmax_scenarios)
         self.build_time = time.perf_counter() - t_build

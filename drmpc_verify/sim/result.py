@@ -66,6 +66,7 @@ from typing import Any
 
 import numpy as np
 
+from drmpc_verify.arrays import readonly as _ro
 from drmpc_verify.errors import DrmpcError, ScenarioError
 
 __all__ = ["SCHEMA", "SimulationResult", "SimulationSummary", "load_result"]
@@ -74,12 +75,6 @@ SCHEMA = "drmpc-verify/simulation/1"
 #: Archive entries of :attr:`SimulationResult.implementation` are stored as ``implementation.<name>``.
 IMPL_PREFIX = "implementation."
 ACTIVE_TOL = 1e-6
-
-
-def _ro(a: Any, dtype: Any = float) -> np.ndarray:
-    out = np.array(a, dtype=dtype)
-    out.setflags(write=False)
-    return out
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
