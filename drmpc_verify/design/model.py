@@ -92,6 +92,45 @@ def _progress_none(msg: str) -> None:  # pragma: no cover - trivial
     return None
 
 
+class _Levels:
+    """The level ``t`` of :meth:`_Pb.bounds`, per condition: active?, its level, its ratio."""
+
+    __slots__ = ("t", "active", "floors")
+
+    def __init__(self, t: Any, active: set[str] | None, floors: Mapping[str, float] | None):
+        self.t = np.asarray(t, dtype=float)
+        self.active = active
+        self.floors = floors or {}
+
+    def on(self, cid: str) -> bool:
+        """Whether ``cid`` is among the active conditions (None: all)."""
+        return True if self.active is None else cid in self.active
+
+    def lev(self, cid: str) -> Any:
+        """The level of ``cid``: ``t``, or its own floor."""
+        f = self.floors.get(cid)
+        return self.t if f is None else np.full(np.shape(self.t), f)
+
+    def rr(self, cid: str) -> tuple[Any, Any, Any]:
+        """``(phi(level), phi > 0, phi where positive else 1)`` of ``cid``."""
+        r_ = _phi(self.lev(cid))
+        pos_ = r_ > 0
+        return r_, pos_, np.where(pos_, r_, 1.0)
+
+
+class _Box:
+    """The feasible box of :meth:`_Pb.bounds`: ``ok`` and ``varrho``, ``u = eps/r`` in [lo, hi]."""
+
+    __slots__ = ("ok", "vlo", "vhi", "ulo", "uhi")
+
+    def __init__(self, shape: tuple[int, ...]):
+        self.ok = np.ones(shape, dtype=bool)
+        self.vlo = np.zeros(shape)
+        self.vhi = np.full(shape, np.inf)
+        self.ulo = np.zeros(shape)
+        self.uhi = np.ones(shape)
+
+
 # =========================================================================== the model
 @dataclass(slots=True)
 class _Pb:
@@ -143,21 +182,7 @@ class _Pb:
         ids = ["lemma1.pq1", "lemma1.pq2", "lemma1.k1", "lemma1.k2", "lemma1.eq12"]
         if self.applies("observer.dob14_error_bound") and self.D is not None:
             ids.append("observer.dob14_error_bound")
-        ids.append("lemma1.vr")
-        if self.lam == "literal":
-            ids.append("lemma1.eq11")
-        ids += ["lemma2.lipschitz", "eps_lt_r", "lemma3.1", "lemma3.2", "lemma4"]
-        if self.held_offset_rate() is not None:
-            ids += ["lemma3.1_held", "lemma3.2_held"]
-        if self.applies("theorem1.1"):
-            ids.append("theorem1.1")
-        elif self.applies("theorem1.2") and self.peak is not None:
-            ids.append("theorem1.2")
-        if self.has_edv():
-            ids.append("observer.error_within_varrho")
-        if self.tight == "shift" or self.has_dhat():
-            ids.append("remark2")
-        return ids
+        return ids + self.table_ids()
 
     def eta_ids(self) -> list[str]:
         """Conditions that do not depend on the design but on eta (evaluated by formula)."""
@@ -295,32 +320,21 @@ class _Pb:
 
         ``floors`` gives some conditions their own level ``max(t, floor)``.  All arguments
         broadcast over candidate gains ``(k1, k2)``; ``ok`` collects the conditions that do
-        not involve ``varrho`` or ``eps``.
+        not involve ``varrho`` or ``eps``.  The steps, in order: Lemma 1 per axis, the
+        eta-only conditions, the DOB (14) gain, then the lower and upper bounds on
+        ``varrho`` (Theorem 1, observer error, Remark 2, Lemma 2, Lemma 1's ``|vr|``,
+        (11)), on ``u`` (Lemmas 3 (2), 4, ``eps < r``) and Lemma 3 (1) (+ repaired).
         """
-        on = (lambda n: True) if active is None else (lambda n: n in active)
-        t = np.asarray(t, dtype=float)
-        fl = floors or {}
-
-        def lev(cid: str) -> Any:
-            f = fl.get(cid)
-            return t if f is None else np.full(np.shape(t), f)
-
-        def rr(cid: str) -> tuple[Any, Any, Any]:
-            r_ = _phi(lev(cid))
-            pos_ = r_ > 0
-            return r_, pos_, np.where(pos_, r_, 1.0)
-
-        a, vr = self.a, self.vr
+        lv = _Levels(t, active, floors)
         k1 = np.asarray(k1, dtype=float)
         k2 = np.asarray(k2, dtype=float)
         K = np.hypot(k1, k2)
-        kmin = np.minimum(k1, k2)
         delta, T = prm["delta"], np.asarray(prm["T"], dtype=float)
-        c = np.exp(-a * T) / delta
+        c = np.exp(-self.a * T) / delta
         beta = (T - delta) / T
         eta = np.asarray(prm["eta"], dtype=float)
         shape = np.broadcast(
-            t,
+            lv.t,
             K,
             c,
             beta,
@@ -328,14 +342,48 @@ class _Pb:
             np.asarray(prm["e0"] if prm["e0"] is not None else 0.0),
             np.asarray(prm["peak"] if prm["peak"] is not None else 0.0),
         ).shape
-        ok = np.ones(shape, dtype=bool)
-        vlo = np.zeros(shape)
-        vhi = np.full(shape, np.inf)
-        # ---- Lemma 1 (gain intervals, eq12) per axis, any weight of the grid
+        bx = _Box(shape)
         if axis is None:
             axis = self.axis_cache(
                 np.broadcast_to(k1, shape).ravel(), np.broadcast_to(k2, shape).ravel()
             )
+        self._lemma1_gains(bx, lv, axis, shape)
+        if include_eta_ids:
+            self._eta_only(bx, lv, eta)
+        self._dob14_gain(bx, lv, eta, prm["L1"])
+        # r(varrho) > 0 is needed for eps in (0, r)
+        al0, al1 = self.r_coeffs()
+        if not (al0 > 0 and al1 > 0):
+            bx.ok &= False
+            al0 = al1 = 1.0
+        vcap = al0 / al1
+        self._varrho_lower(bx, lv, eta, prm)
+        self._varrho_upper(bx, lv)
+        self._u_bounds(bx, lv, beta, np.minimum(k1, k2), delta)
+        bx.vhi = np.minimum(bx.vhi, vcap * (1.0 - 1e-15))
+        out = self._lemma3_1(bx, lv, c, K, T, delta, al0, al1)
+        if self.v_fixed is not None:
+            bx.ok &= (bx.vlo <= self.v_fixed) & (self.v_fixed <= bx.vhi)
+        else:
+            bx.ok &= bx.vlo <= bx.vhi
+        return {
+            "ok": bx.ok,
+            "vlo": bx.vlo,
+            "vhi": bx.vhi,
+            "ulo": bx.ulo,
+            "uhi": bx.uhi,
+            "c": c,
+            "K": K,
+            "al0": al0,
+            "al1": al1,
+            "vcap": vcap,
+            **out,
+        }
+
+    def _lemma1_gains(
+        self, bx: _Box, lv: _Levels, axis: list[dict[str, np.ndarray]], shape: tuple[int, ...]
+    ) -> None:
+        """Lemma 1 (gain intervals, (12)) per axis: some weight of the grid satisfies them."""
         for i in range(2):
             good = np.ones(axis[i]["k"].shape, dtype=bool)
             for cid, key in (
@@ -343,150 +391,151 @@ class _Pb:
                 (f"lemma1.k{i + 1}", "k"),
                 ("lemma1.eq12", "eq12"),
             ):
-                if on(cid):
+                if lv.on(cid):
                     good &= (
-                        axis[i][key] >= np.reshape(lev(cid), (-1, 1))
-                        if np.ndim(lev(cid))
-                        else axis[i][key] >= lev(cid)
+                        axis[i][key] >= np.reshape(lv.lev(cid), (-1, 1))
+                        if np.ndim(lv.lev(cid))
+                        else axis[i][key] >= lv.lev(cid)
                     )
-            ok &= np.reshape(good.any(axis=1), shape)
-        # ---- eta-only conditions (assumptions) and constants, when asked for
-        if include_eta_ids:
-            if self.S is not None:
-                ok &= _psi(eta / self.S) >= lev("assumption1")
-            if self.applies("assumption2"):
-                if self.d0norm is not None and self.Cnorm is not None:
-                    ok &= _psi(eta / (self.Cnorm * self.d0norm)) >= lev("assumption2")
-                else:
-                    ok &= False  # Assumption 2 cannot be checked: inconclusive
-            for cid, (nmv, holds) in self.const.items():
-                ok &= bool(holds) & (nmv >= lev(cid) if math.isfinite(nmv) else True)
-        # ---- L1 (fixed gain) of DOB (14)
-        L1 = prm["L1"]
+            bx.ok &= np.reshape(good.any(axis=1), shape)
+
+    def _eta_only(self, bx: _Box, lv: _Levels, eta: Any) -> None:
+        """Assumptions 1-2 (eta against ``sup|d_v|``, ``||C|| ||d||``) and the constants."""
+        if self.S is not None:
+            bx.ok &= _psi(eta / self.S) >= lv.lev("assumption1")
+        if self.applies("assumption2"):
+            if self.d0norm is not None and self.Cnorm is not None:
+                bx.ok &= _psi(eta / (self.Cnorm * self.d0norm)) >= lv.lev("assumption2")
+            else:
+                bx.ok &= False  # Assumption 2 cannot be checked: inconclusive
+        for cid, (nmv, holds) in self.const.items():
+            bx.ok &= bool(holds) & (nmv >= lv.lev(cid) if math.isfinite(nmv) else True)
+
+    def _dob14_gain(self, bx: _Box, lv: _Levels, eta: Any, L1: float | None) -> None:
+        """The fixed gain ``L1`` of DOB (14): ``sup|d_v'| / L1 <= eta`` (15)."""
         if (
             self.applies("observer.dob14_error_bound")
             and self.D is not None
             and L1 is not None
-            and on("observer.dob14_error_bound")
+            and lv.on("observer.dob14_error_bound")
             and self.D > 0
         ):
-            ok &= _psi(eta * L1 / self.D) >= lev("observer.dob14_error_bound")
-        # ---- r(varrho) > 0 is needed for eps in (0, r)
-        al0, al1 = self.r_coeffs()
-        if not (al0 > 0 and al1 > 0):
-            ok &= False
-            al0 = al1 = 1.0
-        vcap = al0 / al1
-        # ---- lower bounds on varrho
+            bx.ok &= _psi(eta * L1 / self.D) >= lv.lev("observer.dob14_error_bound")
+
+    def _varrho_lower(self, bx: _Box, lv: _Levels, eta: Any, prm: Mapping[str, Any]) -> None:
+        """Lower bounds on ``varrho``: Theorem 1 (1)/(2), the observer error, Remark 2, Lemma 2."""
+        a = self.a
         eta_u = self.eta_used(eta)
-        if self.applies("theorem1.1") and on("theorem1.1"):
-            vlo = np.maximum(vlo, rr("theorem1.1")[0] * eta_u)
-        if self.applies("theorem1.2") and self.peak is not None and on("theorem1.2"):
-            vlo = np.maximum(vlo, rr("theorem1.2")[0] * eta_u * prm["peak"])
-        if self.has_edv() and on("observer.error_within_varrho"):
-            vlo = np.maximum(vlo, rr("observer.error_within_varrho")[0] * self.edv(prm))
-        if on("remark2"):
-            rho, pos, _ = rr("remark2")
+        if self.applies("theorem1.1") and lv.on("theorem1.1"):
+            bx.vlo = np.maximum(bx.vlo, lv.rr("theorem1.1")[0] * eta_u)
+        if self.applies("theorem1.2") and self.peak is not None and lv.on("theorem1.2"):
+            bx.vlo = np.maximum(bx.vlo, lv.rr("theorem1.2")[0] * eta_u * prm["peak"])
+        if self.has_edv() and lv.on("observer.error_within_varrho"):
+            bx.vlo = np.maximum(bx.vlo, lv.rr("observer.error_within_varrho")[0] * self.edv(prm))
+        if lv.on("remark2"):
+            rho, pos, _ = lv.rr("remark2")
             if self.tight == "shift":
                 # margin -varrho: 0 (holds) at varrho = 0 only, normalized -1 otherwise
-                vhi = np.where(pos, np.minimum(vhi, 0.0), vhi)
-                ok &= lev("remark2") <= 0
+                bx.vhi = np.where(pos, np.minimum(bx.vhi, 0.0), bx.vhi)
+                bx.ok &= lv.lev("remark2") <= 0
             elif self.has_dhat():
                 ub = self.dhat(prm)
                 # the certificate's (pessimistic) normalized margin is (varrho - ub)/max(ub, varrho)
                 # with ub the upper bound of sup|dhat|; its verdict needs varrho >= ub.
-                vlo = np.maximum(vlo, rho * ub)
-        if on("lemma2.lipschitz"):
-            rho, pos, rho_s = rr("lemma2.lipschitz")
+                bx.vlo = np.maximum(bx.vlo, rho * ub)
+        if lv.on("lemma2.lipschitz"):
+            rho, pos, rho_s = lv.rr("lemma2.lipschitz")
             if self.tight == "symmetric":
-                vlo = np.maximum(vlo, np.where(rho > 1, a * (1.0 - 1.0 / rho_s), 0.0))
+                bx.vlo = np.maximum(bx.vlo, np.where(rho > 1, a * (1.0 - 1.0 / rho_s), 0.0))
             else:
-                ok &= rho <= 1
-                vhi = np.minimum(vhi, np.where(pos, a * (1.0 / rho_s - 1.0), np.inf))
-        # ---- upper bounds on varrho
-        if on("lemma1.vr") and vr > 0:
+                bx.ok &= rho <= 1
+                bx.vhi = np.minimum(bx.vhi, np.where(pos, a * (1.0 / rho_s - 1.0), np.inf))
+
+    def _varrho_upper(self, bx: _Box, lv: _Levels) -> None:
+        """Upper bounds on ``varrho``: Lemma 1's ``|vr|`` condition and (11)."""
+        a, vr = self.a, self.vr
+        if lv.on("lemma1.vr") and vr > 0:
             if self.lam == "tightened":
-                vhi = np.minimum(vhi, a - _SQRT2 * vr * rr("lemma1.vr")[0])
+                bx.vhi = np.minimum(bx.vhi, a - _SQRT2 * vr * lv.rr("lemma1.vr")[0])
             else:
-                ok &= _psi(a / (_SQRT2 * vr)) >= lev("lemma1.vr")
-        if self.lam == "literal" and on("lemma1.eq11"):
-            rho, pos, rho_s = rr("lemma1.eq11")
+                bx.ok &= _psi(a / (_SQRT2 * vr)) >= lv.lev("lemma1.vr")
+        if self.lam == "literal" and lv.on("lemma1.eq11"):
+            rho, pos, rho_s = lv.rr("lemma1.eq11")
             if vr > 0:
-                ok &= rho <= 1
-                vhi = np.minimum(
-                    vhi, np.where(pos, a * a * (1.0 / rho_s - 1.0) / (_SQRT2 * vr), np.inf)
+                bx.ok &= rho <= 1
+                bx.vhi = np.minimum(
+                    bx.vhi, np.where(pos, a * a * (1.0 / rho_s - 1.0) / (_SQRT2 * vr), np.inf)
                 )
             else:
-                ok &= lev("lemma1.eq11") <= 0
-        # ---- u = eps / r
-        ulo = np.zeros(shape)
-        uhi = np.ones(shape)
-        if on("lemma3.2"):
-            ulo = np.maximum(ulo, rr("lemma3.2")[0] * beta)
-        if on("lemma4"):
-            _, pos, rho_s = rr("lemma4")
-            ulo = np.maximum(ulo, np.where(pos, np.exp(-kmin * delta / rho_s), 0.0))
-        if on("eps_lt_r"):
-            _, pos, rho_s = rr("eps_lt_r")
-            uhi = np.minimum(uhi, np.where(pos, 1.0 / rho_s, 1.0))
-        vhi = np.minimum(vhi, vcap * (1.0 - 1e-15))
-        l31 = on("lemma3.1")
-        rho31 = rr("lemma3.1")[2]
+                bx.ok &= lv.lev("lemma1.eq11") <= 0
+
+    def _u_bounds(self, bx: _Box, lv: _Levels, beta: Any, kmin: Any, delta: float) -> None:
+        """Bounds on ``u = eps / r``: Lemma 3 (2), Lemma 4 (below), ``eps < r`` (above)."""
+        if lv.on("lemma3.2"):
+            bx.ulo = np.maximum(bx.ulo, lv.rr("lemma3.2")[0] * beta)
+        if lv.on("lemma4"):
+            _, pos, rho_s = lv.rr("lemma4")
+            bx.ulo = np.maximum(bx.ulo, np.where(pos, np.exp(-kmin * delta / rho_s), 0.0))
+        if lv.on("eps_lt_r"):
+            _, pos, rho_s = lv.rr("eps_lt_r")
+            bx.uhi = np.minimum(bx.uhi, np.where(pos, 1.0 / rho_s, 1.0))
+
+    def _lemma3_1(
+        self,
+        bx: _Box,
+        lv: _Levels,
+        c: Any,
+        K: Any,
+        T: Any,
+        delta: float,
+        al0: float,
+        al1: float,
+    ) -> dict[str, Any]:
+        """Lemma 3 (1) (and the repaired (1)-(2) of held compensation): ``varrho`` against ``u``.
+
+        Returns the terms :meth:`check` needs to place ``eps`` (``rho31``, ``l31``, ...).
+        """
+        a = self.a
+        l31 = lv.on("lemma3.1")
+        rho31 = lv.rr("lemma3.1")[2]
         # repaired (held compensation): lhs varrho + h, h = delta sup|d_v'|/2
         hr = self.held_offset_rate()
         h = None if hr is None else hr * delta
-        l31h = h is not None and on("lemma3.1_held")
-        rho31h = rr("lemma3.1_held")[2]
-        if h is not None and on("lemma3.2_held"):
+        l31h = h is not None and lv.on("lemma3.1_held")
+        rho31h = lv.rr("lemma3.1_held")[2]
+        if h is not None and lv.on("lemma3.2_held"):
             # N = 1 (T = delta): no tail, the condition is vacuous
             with np.errstate(divide="ignore", invalid="ignore"):
                 c2 = np.where(T > delta, np.exp(-a * T) / np.maximum(T - delta, 1e-300), np.inf)
-            rho32h = rr("lemma3.2_held")[2]
+            rho32h = lv.rr("lemma3.2_held")[2]
             with np.errstate(invalid="ignore"):
                 cap32 = (c2 * al0 / K - rho32h * h) / (rho32h + c2 * al1 / K)
-            vhi = np.minimum(vhi, np.where(np.isfinite(c2), cap32, np.inf))
+            bx.vhi = np.minimum(bx.vhi, np.where(np.isfinite(c2), cap32, np.inf))
+        ulo, uhi = bx.ulo, bx.uhi
         if self.e_fixed is None:
-            ok &= ulo <= uhi
+            bx.ok &= ulo <= uhi
             gam = np.maximum(1.0 - ulo, 0.0)
             if l31:
-                vhi = np.minimum(vhi, c * gam * al0 / (rho31 * K + c * gam * al1))
+                bx.vhi = np.minimum(bx.vhi, c * gam * al0 / (rho31 * K + c * gam * al1))
             if l31h:
-                vhi = np.minimum(
-                    vhi, (c * gam * al0 / K - rho31h * h) / (rho31h + c * gam * al1 / K)
+                bx.vhi = np.minimum(
+                    bx.vhi, (c * gam * al0 / K - rho31h * h) / (rho31h + c * gam * al1 / K)
                 )
         else:
             e = self.e_fixed
             # u = e K / (al0 - al1 varrho) is increasing in varrho
             with np.errstate(divide="ignore"):
-                vlo = np.maximum(
-                    vlo, np.where(ulo > 0, (al0 - e * K / np.maximum(ulo, 1e-300)) / al1, 0.0)
+                bx.vlo = np.maximum(
+                    bx.vlo, np.where(ulo > 0, (al0 - e * K / np.maximum(ulo, 1e-300)) / al1, 0.0)
                 )
-                vhi = np.minimum(vhi, (al0 - e * K / uhi) / al1)
+                bx.vhi = np.minimum(bx.vhi, (al0 - e * K / uhi) / al1)
             if l31:
-                vhi = np.minimum(vhi, (c * al0 / K - c * e) / (rho31 + c * al1 / K))
+                bx.vhi = np.minimum(bx.vhi, (c * al0 / K - c * e) / (rho31 + c * al1 / K))
             if l31h:
-                vhi = np.minimum(vhi, (c * al0 / K - c * e - rho31h * h) / (rho31h + c * al1 / K))
-        if self.v_fixed is not None:
-            ok &= (vlo <= self.v_fixed) & (self.v_fixed <= vhi)
-        else:
-            ok &= vlo <= vhi
-        return {
-            "ok": ok,
-            "vlo": vlo,
-            "vhi": vhi,
-            "ulo": ulo,
-            "uhi": uhi,
-            "c": c,
-            "K": K,
-            "al0": al0,
-            "al1": al1,
-            "vcap": vcap,
-            "rho31": rho31,
-            "l31": l31,
-            "rho31h": rho31h,
-            "l31h": l31h,
-            "h": h,
-        }
+                bx.vhi = np.minimum(
+                    bx.vhi, (c * al0 / K - c * e - rho31h * h) / (rho31h + c * al1 / K)
+                )
+        return {"rho31": rho31, "l31": l31, "rho31h": rho31h, "l31h": l31h, "h": h}
 
     def check(
         self,
