@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from drmpc_verify.design.explain import (
@@ -110,7 +111,6 @@ from drmpc_verify.design.solver import (
     _Solver,
 )
 from drmpc_verify.errors import OptionError, ScenarioError
-from drmpc_verify.paper.observers import observer_type
 from drmpc_verify.scenario import LAMBDA_R_READINGS, TIGHTENINGS, Reading
 
 if TYPE_CHECKING:
@@ -249,165 +249,25 @@ def design(
     from drmpc_verify.certify.certificate import certify
     from drmpc_verify.certify.conditions import analyse
 
-    if objective not in OBJECTIVES:
-        raise OptionError("objective", objective, list(OBJECTIVES))
-    if observer_method not in OBSERVER_METHODS:
-        raise OptionError("observer_method", observer_method, list(OBSERVER_METHODS))
     rd = reading if reading is not None else scenario.reading
-    if rd.tightening not in TIGHTENINGS:
-        raise OptionError("reading.tightening", rd.tightening, list(TIGHTENINGS))
-    if rd.lambda_r not in LAMBDA_R_READINGS:
-        raise OptionError("reading.lambda_r", rd.lambda_r, list(LAMBDA_R_READINGS))
-    fx = _norm_fixed(fixed)
-    bnds = dict(bounds or {})
-    for key, val in bnds.items():
-        if key not in ("k1", "k2", "P1", "P2", "Q1", "Q2"):
-            raise OptionError("bounds", key, ["k1", "k2", "P1", "P2", "Q1", "Q2"])
-        if not (
-            isinstance(val, (tuple, list))
-            and len(val) == 2
-            and all(isinstance(x, (int, float)) and math.isfinite(x) for x in val)
-            and 0 < val[0] < val[1]
-        ):
-            raise ScenarioError(f"bounds.{key}", val, "a pair (lo, hi) with 0 < lo < hi")
-        bnds[key] = (float(val[0]), float(val[1]))
-    if min_decay is not None and not (
-        isinstance(min_decay, (int, float)) and math.isfinite(min_decay) and min_decay >= 0
-    ):
-        raise ScenarioError("min_decay", min_decay, "a finite number >= 0 [1/s]", "(22)")
+    fx, bnds = _checked_options(objective, observer_method, rd, fixed, bounds, min_decay)
     prog = progress or _progress_none
-
     sc0 = scenario.with_reading(rd.tightening, rd.lambda_r, rd.compensation)
     prog("design: analysing the scenario")
     base = analyse(sc0, reading=rd)
-    kind = sc0.observer.kind
     obs_free = "observer" not in fx
     pb = _build_pb(sc0, rd, base, fixed=fx, bounds=bnds, observer_free=obs_free)
-    notes: list[str] = []
-
-    # ---- DOB (19): the gain with the smallest certified transient peak
-    cands: list[ObserverCandidate] = []
-    sweep: list[dict[str, Any]] = []
-    chosen: ObserverCandidate | None = None
-    observer_problem = None
-    ot = observer_type(kind)
-    if ot.applies("theorem1.2") and obs_free:
-        if observer_method in ("place", "both"):
-            pc, sweep = place_search(sc0, min_decay=min_decay, progress=prog)
-            cands += pc
-        if observer_method in ("lmi", "both"):
-            cands += lmi_search(sc0, certify_all=False, min_decay=min_decay, progress=prog)
-        chosen = _choose_observer(cands, min_decay)
-        if chosen is None:
-            observer_problem = (
-                f"no DOB (19) candidate of method '{observer_method}' reaches the "
-                f"decay rate min_decay = {min_decay!r} 1/s"
-            )
-            chosen = _choose_observer(cands, None)
-        if chosen is None:
-            raise ScenarioError(
-                "observer", observer_method, "a method that finds a Hurwitz gain", "(22)"
-            )
-        pb.peak = chosen.peak_upper
+    ob = _observer_stage(sc0, pb, obs_free, observer_method, min_decay, prog)
     solver = _Solver(pb)
     ids = pb.design_ids()
-
-    # ---- the decision variables
-    prm = pb.params()
-    eta_max = eta_design = None
-    if objective == "max-eta":
-        prog("design: bisection on eta")
-        eta_lo = _eta_floor(pb)
-        eta_max, _k1, _k2 = _param_limit(solver, prm, "eta", eta_lo, pb.a, rounds=4)
-        if eta_max is not None:
-            eta_design = max(eta_lo, eta_max * (1.0 - 1e-6))
-            prm = pb.params(eta=eta_design)
-            pb.eta = eta_design
-    prog("design: leximin over (k1, k2, varrho, eps)")
-    sol, stages = solver.leximin(prm, ids)
-    t_last = stages[-1][0] if stages else sol.t
-    L1 = None
-    l1_note = ""
-    if ot.applies("theorem1.1"):
-        if obs_free:
-            L1, l1_note = _l1_choice(pb, sc0, sol, t_last, prm)
-        else:
-            L1 = float(sc0.observer.L1)  # type: ignore[arg-type]
-        prm = dict(prm, L1=L1)
-
-    # ---- the design as a scenario, re-certified
-    ch: dict[str, Any] = {
-        "terminal.k1": sol.k1,
-        "terminal.k2": sol.k2,
-        "design.varrho": sol.varrho,
-        "design.eps": sol.eps,
-    }
-    if "weights" not in fx:
-        ch["weights.P"] = list(sol.P)
-        ch["weights.Q"] = list(sol.Q)
-    if ot.applies("theorem1.1"):
-        ch["observer.L1"] = L1
-    elif chosen is not None:
-        ch["observer.L"] = list(chosen.L)
-        ch["observer.poles"] = (
-            [_pole_str(z) for z in chosen.requested_poles] if chosen.requested_poles else None
-        )
-    if eta_design is not None:
-        ch["disturbance.eta"] = eta_design
-    ch["name"] = f"{sc0.name}-design"
-    ch["description"] = (
-        f"Design by drmpc_verify.design.search (objective {objective}, reading "
-        f"{_rd_key(rd)}) from scenario '{sc0.name}'."
-    )
-    if (
-        not math.isfinite(sol.varrho)
-        or not math.isfinite(sol.eps)
-        or not sol.eps > 0
-        or not (0 <= sol.varrho < sc0.robot.a)
-    ):
-        ch.pop("design.varrho")
-        ch.pop("design.eps")
-        ch["design"] = {}
-    sc_d = sc0.replace(ch)
+    dv = _decision_stage(pb, solver, sc0, objective, ids, obs_free, prog)
+    sc_d = sc0.replace(_design_changes(sc0, rd, fx, objective, dv, ob.chosen))
     prog("design: re-certifying")
     cert = certify(sc_d)
     an = cert.analysis
     verdict = cert.verdict
-    success = verdict == "holds" and observer_problem is None
-
-    # ---- what was chosen
-    values = {
-        "k1": sol.k1,
-        "k2": sol.k2,
-        "P": list(sol.P),
-        "Q": list(sol.Q),
-        "varrho": sc_d.varrho,
-        "eps": sc_d.eps,
-    }
-    old = {
-        "k1": sc0.terminal.k1,
-        "k2": sc0.terminal.k2,
-        "P": list(sc0.weights.P),
-        "Q": list(sc0.weights.Q),
-        "varrho": sc0.varrho,
-        "eps": sc0.eps,
-    }
-    if ot.applies("theorem1.1"):
-        values["L1"] = L1
-        old["L1"] = sc0.observer.L1
-    else:
-        values["L"] = list(sc_d.observer.L) if sc_d.observer.L is not None else None
-        values["poles"] = [complex(z) for z in sc_d.observer.poles] or None
-        values["observer_method"] = chosen.method if chosen is not None else "scenario"
-        values["observer_label"] = chosen.label if chosen is not None else "scenario's gain"
-        old["L"] = list(sc0.observer.L) if sc0.observer.L is not None else None
-        old["poles"] = [complex(z) for z in sc0.observer.poles] or None
-    if eta_design is not None:
-        values["eta"] = eta_design
-    old["eta"] = sc0.disturbance.eta
-    values["changed"] = sorted(
-        k for k in values if k in old and k != "changed" and values[k] != old[k]
-    )
+    success = verdict == "holds" and ob.problem is None
+    values, old = _design_values(sc0, sc_d, dv, ob.chosen)
     requested = {
         "objective": objective,
         "observer_method": observer_method,
@@ -417,65 +277,26 @@ def design(
         "min_decay": min_decay,
         "values": old,
     }
-    tp = None
-    if ot.applies("theorem1.2"):
-        from drmpc_verify.paper.observers import design_observer
-        from drmpc_verify.rigorous.transient import transient_peak
-
-        tp = transient_peak(design_observer(sc_d.observer).A_err).to_dict()
-        tp["reference"] = "Theorem 1 (2), (32)"
-    if l1_note:
-        notes.append(f"L1 {l1_note}")
-    if chosen is not None:
-        notes.append(
-            f"DOB (19) gain: {chosen.method}, {chosen.label}; certified peak "
-            f"[{chosen.peak_lower:.6g}, {chosen.peak_upper:.6g}], decay rate "
-            f"{chosen.decay_rate:.4g} 1/s"
-        )
-    beta = (pb.T - pb.delta) / pb.T
-    cap = 1.0 - math.sqrt(beta)
-    if stages and {"eps_lt_r", "lemma3.2"} <= set(stages[0][1]) and pb.e_fixed is None:
-        notes.append(
-            f"the first leximin stage is structural: eps in [r (T - delta)/T, r) caps "
-            f"the margins of eps < r and Lemma 3 (2) at 1 - sqrt(1 - delta/T) = {cap:.6g} "
-            "for every design; later stages rank the designs"
-        )
-    profile = tuple({"level": float(lv), "binding": list(b)} for lv, b in stages)
+    profile = tuple({"level": float(lv), "binding": list(b)} for lv, b in dv.stages)
     ev = pb.evaluate(
-        sol.k1,
-        sol.k2,
-        sc_d.varrho if sc_d.varrho is not None else sol.varrho,
-        sc_d.eps if sc_d.eps is not None else sol.eps,
-        prm,
-        sol.P,
-        sol.Q,
+        dv.sol.k1,
+        dv.sol.k2,
+        sc_d.varrho if sc_d.varrho is not None else dv.sol.varrho,
+        sc_d.eps if sc_d.eps is not None else dv.sol.eps,
+        dv.prm,
+        dv.sol.P,
+        dv.sol.Q,
     )
     design_margin = min(
         (ev[i][0] for i in ids if i in ev and math.isfinite(ev[i][0])), default=math.nan
     )
-    tradeoffs = {
-        "observer_sweep_estimates": sweep,
-        "observer_sweep": [
-            {
-                "method": c.method,
-                "pattern": c.pattern,
-                "scale": c.scale,
-                "alpha": c.alpha,
-                "peak_lower": c.peak_lower,
-                "peak_upper": c.peak_upper,
-                "decay_rate": c.decay_rate,
-                "kappa": c.kappa,
-            }
-            for c in cands
-        ],
-    }
-
     infeas = None
+    eta_max = dv.eta_max
     if not success:
         if explain:
             prog("design: explaining")
             infeas = _explain(
-                pb, solver, prm, ids, cert, sol, stages, sc_d, observer_problem, objective
+                pb, solver, dv.prm, ids, cert, dv.sol, dv.stages, sc_d, ob.problem, objective
             )
         else:
             infeas = Infeasibility(
@@ -502,13 +323,287 @@ def design(
         design_margin=float(design_margin),
         margin_profile=profile,
         eta_max=eta_max,
-        eta_design=eta_design,
-        transient_peak=tp,
-        observer_candidates=tuple(cands),
+        eta_design=dv.eta_design,
+        transient_peak=_chosen_peak(sc_d),
+        observer_candidates=tuple(ob.candidates),
         infeasibility=infeas,
-        tradeoffs=tradeoffs,
-        notes=tuple(notes),
+        tradeoffs=_tradeoffs(ob),
+        notes=_notes(pb, dv, ob.chosen),
     )
+
+
+def _checked_options(
+    objective: str,
+    observer_method: str,
+    rd: Reading,
+    fixed: Iterable[str] | str | None,
+    bounds: Mapping[str, tuple[float, float]] | None,
+    min_decay: float | None,
+) -> tuple[frozenset[str], dict[str, tuple[float, float]]]:
+    """Validate :func:`design`'s options; returns the fixed names and the search boxes."""
+    if objective not in OBJECTIVES:
+        raise OptionError("objective", objective, list(OBJECTIVES))
+    if observer_method not in OBSERVER_METHODS:
+        raise OptionError("observer_method", observer_method, list(OBSERVER_METHODS))
+    if rd.tightening not in TIGHTENINGS:
+        raise OptionError("reading.tightening", rd.tightening, list(TIGHTENINGS))
+    if rd.lambda_r not in LAMBDA_R_READINGS:
+        raise OptionError("reading.lambda_r", rd.lambda_r, list(LAMBDA_R_READINGS))
+    fx = _norm_fixed(fixed)
+    bnds = dict(bounds or {})
+    for key, val in bnds.items():
+        if key not in ("k1", "k2", "P1", "P2", "Q1", "Q2"):
+            raise OptionError("bounds", key, ["k1", "k2", "P1", "P2", "Q1", "Q2"])
+        if not (
+            isinstance(val, (tuple, list))
+            and len(val) == 2
+            and all(isinstance(x, (int, float)) and math.isfinite(x) for x in val)
+            and 0 < val[0] < val[1]
+        ):
+            raise ScenarioError(f"bounds.{key}", val, "a pair (lo, hi) with 0 < lo < hi")
+        bnds[key] = (float(val[0]), float(val[1]))
+    if min_decay is not None and not (
+        isinstance(min_decay, (int, float)) and math.isfinite(min_decay) and min_decay >= 0
+    ):
+        raise ScenarioError("min_decay", min_decay, "a finite number >= 0 [1/s]", "(22)")
+    return fx, bnds
+
+
+@dataclass(slots=True)
+class _ObserverStage:
+    """The observer gain search of :func:`design` (Theorem 1 (2) only)."""
+
+    candidates: list[ObserverCandidate] = field(default_factory=list)
+    sweep: list[dict[str, Any]] = field(default_factory=list)
+    chosen: ObserverCandidate | None = None
+    problem: str | None = None
+
+
+def _observer_stage(
+    sc0: Scenario,
+    pb: _Pb,
+    obs_free: bool,
+    observer_method: str,
+    min_decay: float | None,
+    prog: Callable[[str], None],
+) -> _ObserverStage:
+    """DOB (19): the gain with the smallest certified transient peak (32); sets ``pb.peak``."""
+    out = _ObserverStage()
+    if not (sc0.observer.type.applies("theorem1.2") and obs_free):
+        return out
+    if observer_method in ("place", "both"):
+        pc, out.sweep = place_search(sc0, min_decay=min_decay, progress=prog)
+        out.candidates += pc
+    if observer_method in ("lmi", "both"):
+        out.candidates += lmi_search(sc0, certify_all=False, min_decay=min_decay, progress=prog)
+    out.chosen = _choose_observer(out.candidates, min_decay)
+    if out.chosen is None:
+        out.problem = (
+            f"no DOB (19) candidate of method '{observer_method}' reaches the "
+            f"decay rate min_decay = {min_decay!r} 1/s"
+        )
+        out.chosen = _choose_observer(out.candidates, None)
+    if out.chosen is None:
+        raise ScenarioError(
+            "observer", observer_method, "a method that finds a Hurwitz gain", "(22)"
+        )
+    pb.peak = out.chosen.peak_upper
+    return out
+
+
+@dataclass(slots=True, kw_only=True)
+class _Decision:
+    """The decision variables of :func:`design`: the leximin solution and how it was reached."""
+
+    sol: _Sol
+    stages: list[tuple[float, list[str]]]
+    prm: dict[str, Any]
+    eta_max: float | None
+    eta_design: float | None
+    L1: float | None
+    l1_note: str
+
+
+def _decision_stage(
+    pb: _Pb,
+    solver: _Solver,
+    sc0: Scenario,
+    objective: str,
+    ids: list[str],
+    obs_free: bool,
+    prog: Callable[[str], None],
+) -> _Decision:
+    """``max-eta``: bisection on eta; then the leximin over ``(k1, k2, varrho, eps)``; then ``L1``."""
+    prm = pb.params()
+    eta_max = eta_design = None
+    if objective == "max-eta":
+        prog("design: bisection on eta")
+        eta_lo = _eta_floor(pb)
+        eta_max, _k1, _k2 = _param_limit(solver, prm, "eta", eta_lo, pb.a, rounds=4)
+        if eta_max is not None:
+            eta_design = max(eta_lo, eta_max * (1.0 - 1e-6))
+            prm = pb.params(eta=eta_design)
+            pb.eta = eta_design
+    prog("design: leximin over (k1, k2, varrho, eps)")
+    sol, stages = solver.leximin(prm, ids)
+    t_last = stages[-1][0] if stages else sol.t
+    L1 = None
+    l1_note = ""
+    if sc0.observer.type.applies("theorem1.1"):
+        if obs_free:
+            L1, l1_note = _l1_choice(pb, sc0, sol, t_last, prm)
+        else:
+            L1 = float(sc0.observer.L1)  # type: ignore[arg-type]
+        prm = dict(prm, L1=L1)
+    return _Decision(
+        sol=sol,
+        stages=stages,
+        prm=prm,
+        eta_max=eta_max,
+        eta_design=eta_design,
+        L1=L1,
+        l1_note=l1_note,
+    )
+
+
+def _design_changes(
+    sc0: Scenario,
+    rd: Reading,
+    fx: frozenset[str],
+    objective: str,
+    dv: _Decision,
+    chosen: ObserverCandidate | None,
+) -> dict[str, Any]:
+    """The changes that turn ``sc0`` into the designed scenario (for ``Scenario.replace``)."""
+    sol = dv.sol
+    ch: dict[str, Any] = {
+        "terminal.k1": sol.k1,
+        "terminal.k2": sol.k2,
+        "design.varrho": sol.varrho,
+        "design.eps": sol.eps,
+    }
+    if "weights" not in fx:
+        ch["weights.P"] = list(sol.P)
+        ch["weights.Q"] = list(sol.Q)
+    if sc0.observer.type.applies("theorem1.1"):
+        ch["observer.L1"] = dv.L1
+    elif chosen is not None:
+        ch["observer.L"] = list(chosen.L)
+        ch["observer.poles"] = (
+            [_pole_str(z) for z in chosen.requested_poles] if chosen.requested_poles else None
+        )
+    if dv.eta_design is not None:
+        ch["disturbance.eta"] = dv.eta_design
+    ch["name"] = f"{sc0.name}-design"
+    ch["description"] = (
+        f"Design by drmpc_verify.design.search (objective {objective}, reading "
+        f"{_rd_key(rd)}) from scenario '{sc0.name}'."
+    )
+    if (
+        not math.isfinite(sol.varrho)
+        or not math.isfinite(sol.eps)
+        or not sol.eps > 0
+        or not (0 <= sol.varrho < sc0.robot.a)
+    ):
+        ch.pop("design.varrho")
+        ch.pop("design.eps")
+        ch["design"] = {}
+    return ch
+
+
+def _design_values(
+    sc0: Scenario, sc_d: Scenario, dv: _Decision, chosen: ObserverCandidate | None
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(values, old)``: what was chosen (with the names that ``changed``) and what was given."""
+    sol = dv.sol
+    values: dict[str, Any] = {
+        "k1": sol.k1,
+        "k2": sol.k2,
+        "P": list(sol.P),
+        "Q": list(sol.Q),
+        "varrho": sc_d.varrho,
+        "eps": sc_d.eps,
+    }
+    old: dict[str, Any] = {
+        "k1": sc0.terminal.k1,
+        "k2": sc0.terminal.k2,
+        "P": list(sc0.weights.P),
+        "Q": list(sc0.weights.Q),
+        "varrho": sc0.varrho,
+        "eps": sc0.eps,
+    }
+    if sc0.observer.type.applies("theorem1.1"):
+        values["L1"] = dv.L1
+        old["L1"] = sc0.observer.L1
+    else:
+        values["L"] = list(sc_d.observer.L) if sc_d.observer.L is not None else None
+        values["poles"] = [complex(z) for z in sc_d.observer.poles] or None
+        values["observer_method"] = chosen.method if chosen is not None else "scenario"
+        values["observer_label"] = chosen.label if chosen is not None else "scenario's gain"
+        old["L"] = list(sc0.observer.L) if sc0.observer.L is not None else None
+        old["poles"] = [complex(z) for z in sc0.observer.poles] or None
+    if dv.eta_design is not None:
+        values["eta"] = dv.eta_design
+    old["eta"] = sc0.disturbance.eta
+    values["changed"] = sorted(
+        k for k in values if k in old and k != "changed" and values[k] != old[k]
+    )
+    return values, old
+
+
+def _chosen_peak(sc_d: Scenario) -> dict[str, Any] | None:
+    """Theorem 1 (2): the certified enclosure of the designed gain's transient peak (32)."""
+    if not sc_d.observer.type.applies("theorem1.2"):
+        return None
+    from drmpc_verify.paper.observers import design_observer
+    from drmpc_verify.rigorous.transient import transient_peak
+
+    tp = transient_peak(design_observer(sc_d.observer).A_err).to_dict()
+    tp["reference"] = "Theorem 1 (2), (32)"
+    return tp
+
+
+def _notes(pb: _Pb, dv: _Decision, chosen: ObserverCandidate | None) -> tuple[str, ...]:
+    """What the result should say besides its numbers (the L1 choice, the DOB (19) gain, ...)."""
+    notes: list[str] = []
+    if dv.l1_note:
+        notes.append(f"L1 {dv.l1_note}")
+    if chosen is not None:
+        notes.append(
+            f"DOB (19) gain: {chosen.method}, {chosen.label}; certified peak "
+            f"[{chosen.peak_lower:.6g}, {chosen.peak_upper:.6g}], decay rate "
+            f"{chosen.decay_rate:.4g} 1/s"
+        )
+    beta = (pb.T - pb.delta) / pb.T
+    cap = 1.0 - math.sqrt(beta)
+    st = dv.stages
+    if st and {"eps_lt_r", "lemma3.2"} <= set(st[0][1]) and pb.e_fixed is None:
+        notes.append(
+            f"the first leximin stage is structural: eps in [r (T - delta)/T, r) caps "
+            f"the margins of eps < r and Lemma 3 (2) at 1 - sqrt(1 - delta/T) = {cap:.6g} "
+            "for every design; later stages rank the designs"
+        )
+    return tuple(notes)
+
+
+def _tradeoffs(ob: _ObserverStage) -> dict[str, Any]:
+    """The observer search's trade-off data: the sweep's estimates and every candidate."""
+    return {
+        "observer_sweep_estimates": ob.sweep,
+        "observer_sweep": [
+            {
+                "method": c.method,
+                "pattern": c.pattern,
+                "scale": c.scale,
+                "alpha": c.alpha,
+                "peak_lower": c.peak_lower,
+                "peak_upper": c.peak_upper,
+                "decay_rate": c.decay_rate,
+                "kappa": c.kappa,
+            }
+            for c in ob.candidates
+        ],
+    }
 
 
 def _pole_str(z: complex) -> float | str:
