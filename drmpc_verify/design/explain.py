@@ -117,38 +117,43 @@ def _conflicts(
             {"kind": "irreducible", "conditions": S, "best_min_margin": level(set(S), False)}
         )
     for cf in out:
-        needs = {c: _v_requirement(solver, prm, c) for c in cf["conditions"]}
-        cf["needs"] = {c: (list(r) if r is not None else None) for c, r in needs.items()}
-        cf["needs_text"] = [_needs_text(c, needs[c], vcap) for c in cf["conditions"]]
-        gap = None
-        rs = [r for r in needs.values() if r is not None]
-        if len(rs) == len(needs) and len(rs) >= 2:
-            g = max(
-                rs[a_][0] - rs[b_][1] for a_ in range(len(rs)) for b_ in range(len(rs)) if a_ != b_
-            )
-            gap = g if g > 0 else None
-        if gap is None and len(cf["conditions"]) > 2:
-            # the members that bound varrho from below against the others taken together
-            low = [c for c in cf["conditions"] if (nd := needs[c]) is not None and nd[0] > 0]
-            up = [c for c in cf["conditions"] if c not in low]
-            if low and up:
-                r_up = _v_requirement(solver, prm, set(up))
-                r_low = _v_requirement(solver, prm, set(low))
-                if r_up is not None and r_low is not None and r_low[0] > r_up[1]:
-                    gap = r_low[0] - r_up[1]
-                    cf["joint"] = {
-                        "upper_members": up,
-                        "varrho_max": r_up[1],
-                        "lower_members": low,
-                        "varrho_min": r_low[0],
-                    }
-                    cf["needs_text"] = [
-                        f"{' + '.join(up)} together allow varrho <= {r_up[1]:.6g}",
-                        f"{' + '.join(low)} need{'s' if len(low) == 1 else ''} "
-                        f"varrho >= {r_low[0]:.6g}",
-                    ]
-        cf["gap"] = gap
+        _annotate_conflict(cf, solver, prm, vcap)
     return out
+
+
+def _annotate_conflict(
+    cf: dict[str, Any], solver: _Solver, prm: Mapping[str, Any], vcap: float
+) -> None:
+    """What each member of the conflict ``cf`` needs of varrho, and the gap between them."""
+    needs = {c: _v_requirement(solver, prm, c) for c in cf["conditions"]}
+    cf["needs"] = {c: (list(r) if r is not None else None) for c, r in needs.items()}
+    cf["needs_text"] = [_needs_text(c, needs[c], vcap) for c in cf["conditions"]]
+    gap = None
+    rs = [r for r in needs.values() if r is not None]
+    if len(rs) == len(needs) and len(rs) >= 2:
+        g = max(rs[a_][0] - rs[b_][1] for a_ in range(len(rs)) for b_ in range(len(rs)) if a_ != b_)
+        gap = g if g > 0 else None
+    if gap is None and len(cf["conditions"]) > 2:
+        # the members that bound varrho from below against the others taken together
+        low = [c for c in cf["conditions"] if (nd := needs[c]) is not None and nd[0] > 0]
+        up = [c for c in cf["conditions"] if c not in low]
+        if low and up:
+            r_up = _v_requirement(solver, prm, set(up))
+            r_low = _v_requirement(solver, prm, set(low))
+            if r_up is not None and r_low is not None and r_low[0] > r_up[1]:
+                gap = r_low[0] - r_up[1]
+                cf["joint"] = {
+                    "upper_members": up,
+                    "varrho_max": r_up[1],
+                    "lower_members": low,
+                    "varrho_min": r_low[0],
+                }
+                cf["needs_text"] = [
+                    f"{' + '.join(up)} together allow varrho <= {r_up[1]:.6g}",
+                    f"{' + '.join(low)} need{'s' if len(low) == 1 else ''} "
+                    f"varrho >= {r_low[0]:.6g}",
+                ]
+    cf["gap"] = gap
 
 
 def _critical(solver: _Solver, prm: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
@@ -228,21 +233,61 @@ def _explain(
     observer_problem: str | None,
     objective: str,
 ) -> Infeasibility:
-    import copy
-    import itertools
-
-    from drmpc_verify.certify.certificate import certify
-
+    """Why no design certifies: fixed failures, conflicts, critical values, readings, a repair."""
     rd = Reading(tightening=pb.tight, lambda_r=pb.lam, compensation=pb.comp)
-    an = cert.analysis
     tol = _LEVEL_TOL
     t_design = stages[0][0] if stages else sol.t
     ev = pb.evaluate(
         sol.k1, sol.k2, sc_d.varrho or sol.varrho, sc_d.eps or sol.eps, prm, sol.P, sol.Q
     )
+    fixed_failures, mismatch = _fixed_failures(pb, cert, ids, ev)
+    conflicts = _conflicts(solver, prm, ids, tol) if t_design <= tol else []
+    critical = _critical(solver, prm)
+    readings = _other_readings(pb, prm, tol)
+    repair = None
+    eta_ids = {"assumption1", "assumption2"}
+    if (
+        t_design > tol
+        and fixed_failures
+        and {f["id"] for f in fixed_failures} <= eta_ids
+        and not mismatch
+    ):
+        repair = _eta_repair(pb, prm, ids, sc_d, critical["eta"]["sup"])
+    summary = _summary(
+        rd,
+        cert,
+        t_design,
+        observer_problem,
+        fixed_failures,
+        conflicts,
+        critical,
+        readings,
+        repair,
+        mismatch,
+    )
+    return Infeasibility(
+        reading=rd,
+        summary=summary,
+        fixed_failures=tuple(fixed_failures),
+        conflicts=tuple(conflicts),
+        critical=critical,
+        readings=readings,
+        repair=repair,
+        mismatch=tuple(mismatch),
+    )
+
+
+def _fixed_failures(
+    pb: _Pb, cert: Certificate, ids: Sequence[str], ev: Mapping[str, tuple[float, bool]]
+) -> tuple[list[dict[str, Any]], list[str]]:
+    """Failing conditions no decision variable changes (and what they need), and mismatches.
+
+    A mismatch: the certificate fails a condition the model says holds (or, for one the
+    model treats as design-independent, that held for the scenario as given).
+    """
     fixed_failures = []
     mismatch = []
-    for c in an.conditions:
+    for c in cert.analysis.conditions:
         if c.verdict == "holds" or not c.in_verdict:  # float checks block only when failing
             continue
         if c.id in ids:
@@ -276,8 +321,14 @@ def _explain(
                 "needs": needs,
             }
         )
-    conflicts = _conflicts(solver, prm, ids, tol) if t_design <= tol else []
-    critical = _critical(solver, prm)
+    return fixed_failures, mismatch
+
+
+def _other_readings(pb: _Pb, prm: Mapping[str, Any], tol: float) -> dict[str, dict[str, Any]]:
+    """Per reading (tightening x lambda_r): the model's design margin and whether it certifies."""
+    import copy
+    import itertools
+
     readings: dict[str, dict[str, Any]] = {}
     for tg, lm in itertools.product(TIGHTENINGS, LAMBDA_R_READINGS):
         pr = copy.copy(pb)
@@ -291,50 +342,68 @@ def _explain(
             "design_feasible": bool(t_r > tol),
             "certifies": bool(t_full > tol),
         }
-    repair: dict[str, Any] | None = None
-    eta_ids = {"assumption1", "assumption2"}
-    if (
-        t_design > tol
-        and fixed_failures
-        and {f["id"] for f in fixed_failures} <= eta_ids
-        and not mismatch
-    ):
-        floor = _eta_floor(pb)
-        sup = critical["eta"]["sup"]
-        eta_rep = _round_up(floor * (1 + 1e-12), 4)
-        if sup is not None and floor <= eta_rep <= sup:
-            pr = copy.copy(pb)
-            pr.eta = eta_rep
-            s_r = _Solver(pr)
-            prm_r = dict(prm, eta=eta_rep)
-            sol_r, _st = s_r.leximin(prm_r, ids)
-            ch = {
-                "terminal.k1": sol_r.k1,
-                "terminal.k2": sol_r.k2,
-                "design.varrho": sol_r.varrho,
-                "design.eps": sol_r.eps,
-                "disturbance.eta": eta_rep,
-                "name": f"{sc_d.name}-eta{eta_rep:g}",
-                "description": sc_d.description + f" Repaired: disturbance.eta = {eta_rep!r}.",
-            }
-            if pb.weights_free:
-                ch["weights.P"], ch["weights.Q"] = list(sol_r.P), list(sol_r.Q)
-            sc_r = sc_d.replace(ch)
-            cr = certify(sc_r)
-            repair = {
-                "changes": {"disturbance.eta": eta_rep},
-                "certificate_verdict": cr.verdict,
-                "min_normalized_margin": cr.analysis.min_normalized_margin,
-                "binding_conditions": cr.analysis.binding_conditions(),
-                "design": {
-                    "k1": sol_r.k1,
-                    "k2": sol_r.k2,
-                    "varrho": sol_r.varrho,
-                    "eps": sol_r.eps,
-                },
-                "scenario": sc_r,
-            }
-    # ---- summary
+    return readings
+
+
+def _eta_repair(
+    pb: _Pb, prm: Mapping[str, Any], ids: Sequence[str], sc_d: Scenario, sup: float | None
+) -> dict[str, Any] | None:
+    """Only Assumptions 1-2 fail: the design at the smallest eta they allow, re-certified."""
+    import copy
+
+    from drmpc_verify.certify.certificate import certify
+
+    floor = _eta_floor(pb)
+    eta_rep = _round_up(floor * (1 + 1e-12), 4)
+    if sup is None or not (floor <= eta_rep <= sup):
+        return None
+    pr = copy.copy(pb)
+    pr.eta = eta_rep
+    s_r = _Solver(pr)
+    prm_r = dict(prm, eta=eta_rep)
+    sol_r, _st = s_r.leximin(prm_r, ids)
+    ch = {
+        "terminal.k1": sol_r.k1,
+        "terminal.k2": sol_r.k2,
+        "design.varrho": sol_r.varrho,
+        "design.eps": sol_r.eps,
+        "disturbance.eta": eta_rep,
+        "name": f"{sc_d.name}-eta{eta_rep:g}",
+        "description": sc_d.description + f" Repaired: disturbance.eta = {eta_rep!r}.",
+    }
+    if pb.weights_free:
+        ch["weights.P"], ch["weights.Q"] = list(sol_r.P), list(sol_r.Q)
+    sc_r = sc_d.replace(ch)
+    cr = certify(sc_r)
+    return {
+        "changes": {"disturbance.eta": eta_rep},
+        "certificate_verdict": cr.verdict,
+        "min_normalized_margin": cr.analysis.min_normalized_margin,
+        "binding_conditions": cr.analysis.binding_conditions(),
+        "design": {
+            "k1": sol_r.k1,
+            "k2": sol_r.k2,
+            "varrho": sol_r.varrho,
+            "eps": sol_r.eps,
+        },
+        "scenario": sc_r,
+    }
+
+
+def _summary(
+    rd: Reading,
+    cert: Certificate,
+    t_design: float,
+    observer_problem: str | None,
+    fixed_failures: Sequence[Mapping[str, Any]],
+    conflicts: Sequence[Mapping[str, Any]],
+    critical: Mapping[str, Mapping[str, Any]],
+    readings: Mapping[str, Mapping[str, Any]],
+    repair: Mapping[str, Any] | None,
+    mismatch: Sequence[str],
+) -> str:
+    """The explanation in prose, one sentence per finding."""
+    tol = _LEVEL_TOL
     key = _rd_key(rd)
     parts: list[str] = []
     if observer_problem:
@@ -349,19 +418,7 @@ def _explain(
             + "."
         )
     if conflicts:
-        txt = []
-        for cf in conflicts[:4]:
-            s_ = " and ".join(cf["needs_text"])
-            if cf.get("gap"):
-                s_ += f" (gap {cf['gap']:.6g} m/s in varrho)"
-            txt.append(s_ + f" [best smallest margin {cf['best_min_margin']:.3g}]")
-        more = f" (and {len(conflicts) - 4} more conflicts)" if len(conflicts) > 4 else ""
-        parts.append(
-            f"No choice of the decision variables certifies under reading {key} because "
-            + "; ".join(txt)
-            + more
-            + "."
-        )
+        parts.append(_conflicts_text(key, conflicts))
     elif t_design > tol and not fixed_failures and not mismatch and not observer_problem:
         parts.append(
             f"The search found a design with smallest design-dependent margin "
@@ -403,13 +460,21 @@ def _explain(
             "as design-independent, they held for the scenario as given): a "
             "model/certificate disagreement, reported rather than hidden."
         )
-    return Infeasibility(
-        reading=rd,
-        summary=" ".join(parts),
-        fixed_failures=tuple(fixed_failures),
-        conflicts=tuple(conflicts),
-        critical=critical,
-        readings=readings,
-        repair=repair,
-        mismatch=tuple(mismatch),
+    return " ".join(parts)
+
+
+def _conflicts_text(key: str, conflicts: Sequence[Mapping[str, Any]]) -> str:
+    """The sentence on the (first four) conflicts of the reading ``key``."""
+    txt = []
+    for cf in conflicts[:4]:
+        s_ = " and ".join(cf["needs_text"])
+        if cf.get("gap"):
+            s_ += f" (gap {cf['gap']:.6g} m/s in varrho)"
+        txt.append(s_ + f" [best smallest margin {cf['best_min_margin']:.3g}]")
+    more = f" (and {len(conflicts) - 4} more conflicts)" if len(conflicts) > 4 else ""
+    return (
+        f"No choice of the decision variables certifies under reading {key} because "
+        + "; ".join(txt)
+        + more
+        + "."
     )

@@ -177,6 +177,8 @@ def _l1_choice(
     )
 
 
+# long-function: the public entry point; its numpydoc docstring (parameters, returns, raises,
+# example) is 70 of the lines, the body is the sequence of stages, one call each
 def design(
     scenario: Scenario,
     objective: str = "max-margin",
@@ -264,9 +266,7 @@ def design(
     sc_d = sc0.replace(_design_changes(sc0, rd, fx, objective, dv, ob.chosen))
     prog("design: re-certifying")
     cert = certify(sc_d)
-    an = cert.analysis
-    verdict = cert.verdict
-    success = verdict == "holds" and ob.problem is None
+    success = cert.verdict == "holds" and ob.problem is None
     values, old = _design_values(sc0, sc_d, dv, ob.chosen)
     requested = {
         "objective": objective,
@@ -277,34 +277,15 @@ def design(
         "min_decay": min_decay,
         "values": old,
     }
-    profile = tuple({"level": float(lv), "binding": list(b)} for lv, b in dv.stages)
-    ev = pb.evaluate(
-        dv.sol.k1,
-        dv.sol.k2,
-        sc_d.varrho if sc_d.varrho is not None else dv.sol.varrho,
-        sc_d.eps if sc_d.eps is not None else dv.sol.eps,
-        dv.prm,
-        dv.sol.P,
-        dv.sol.Q,
-    )
-    design_margin = min(
-        (ev[i][0] for i in ids if i in ev and math.isfinite(ev[i][0])), default=math.nan
-    )
+    design_margin = _design_margin(pb, dv, sc_d, ids)
     infeas = None
-    eta_max = dv.eta_max
     if not success:
         if explain:
             prog("design: explaining")
-            infeas = _explain(
-                pb, solver, dv.prm, ids, cert, dv.sol, dv.stages, sc_d, ob.problem, objective
-            )
-        else:
-            infeas = Infeasibility(
-                reading=rd,
-                summary=f"certificate verdict {verdict}; explanation not computed (explain=False)",
-            )
-        if infeas.critical.get("eta", {}).get("sup") is not None and eta_max is None:
-            eta_max = infeas.critical["eta"]["sup"]
+        infeas = _infeasibility(pb, solver, dv, ids, cert, sc_d, ob, objective, explain)
+    eta_max = dv.eta_max
+    if infeas is not None and infeas.critical.get("eta", {}).get("sup") is not None:
+        eta_max = eta_max if eta_max is not None else infeas.critical["eta"]["sup"]
     if progress is not None:
         prog("")
     return DesignResult(
@@ -316,12 +297,12 @@ def design(
         design=values,
         scenario=sc_d,
         certificate=cert,
-        certificate_verdict=verdict,
+        certificate_verdict=cert.verdict,
         success=success,
-        min_normalized_margin=float(an.min_normalized_margin),
-        binding_conditions=tuple(an.binding_conditions()),
+        min_normalized_margin=float(cert.analysis.min_normalized_margin),
+        binding_conditions=tuple(cert.analysis.binding_conditions()),
         design_margin=float(design_margin),
-        margin_profile=profile,
+        margin_profile=tuple({"level": float(lv), "binding": list(b)} for lv, b in dv.stages),
         eta_max=eta_max,
         eta_design=dv.eta_design,
         transient_peak=_chosen_peak(sc_d),
@@ -329,6 +310,42 @@ def design(
         infeasibility=infeas,
         tradeoffs=_tradeoffs(ob),
         notes=_notes(pb, dv, ob.chosen),
+    )
+
+
+def _design_margin(pb: _Pb, dv: _Decision, sc_d: Scenario, ids: list[str]) -> float:
+    """The model's smallest normalized margin over ``ids`` at the designed scenario's values."""
+    ev = pb.evaluate(
+        dv.sol.k1,
+        dv.sol.k2,
+        sc_d.varrho if sc_d.varrho is not None else dv.sol.varrho,
+        sc_d.eps if sc_d.eps is not None else dv.sol.eps,
+        dv.prm,
+        dv.sol.P,
+        dv.sol.Q,
+    )
+    return min((ev[i][0] for i in ids if i in ev and math.isfinite(ev[i][0])), default=math.nan)
+
+
+def _infeasibility(
+    pb: _Pb,
+    solver: _Solver,
+    dv: _Decision,
+    ids: list[str],
+    cert: Any,
+    sc_d: Scenario,
+    ob: _ObserverStage,
+    objective: str,
+    explain: bool,
+) -> Infeasibility:
+    """Why the design does not certify: the computed explanation, or a one-line summary."""
+    if explain:
+        return _explain(
+            pb, solver, dv.prm, ids, cert, dv.sol, dv.stages, sc_d, ob.problem, objective
+        )
+    return Infeasibility(
+        reading=Reading(tightening=pb.tight, lambda_r=pb.lam, compensation=pb.comp),
+        summary=f"certificate verdict {cert.verdict}; explanation not computed (explain=False)",
     )
 
 
