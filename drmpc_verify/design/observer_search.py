@@ -4,6 +4,7 @@ LMI design (``lmi_search``), each candidate with its certified transient peak (T
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -261,8 +262,6 @@ def place_search(
     the objective: the candidates' peaks come from
     :func:`~drmpc_verify.rigorous.transient.transient_peak`.
     """
-    from drmpc_verify.paper.observers import place_gain
-
     W, C = _exo(sc)
     ref = _ref_speed(sc)
     patterns = (
@@ -274,71 +273,125 @@ def place_search(
     prog = progress or _progress_none
     out: list[ObserverCandidate] = []
     sweep: list[dict[str, Any]] = []
-
-    def est(pat: str, s: float) -> float:
-        shape = _pattern(sc, pat)
-        try:
-            L = place_gain(W, C, list(np.asarray(shape) * s * ref))
-        except (ScenarioError, np.linalg.LinAlgError):
-            return math.inf
-        A = W - np.outer(L, C)
-        v = _float_peak(A)
-        dec = float(-np.max(np.linalg.eigvals(A).real))
-        sweep.append({"pattern": pat, "scale": float(s), "peak_estimate": v, "decay_rate": dec})
-        return v if (min_decay is None or dec >= min_decay) else math.inf
-
+    est = _PlacementEstimate(sc, W, C, ref, min_decay, sweep)
     for pi, pat in enumerate(patterns):
         if _pattern(sc, pat) is None:
             continue
-        prog(f"design: placement {pat} ({pi + 1}/{len(patterns)})")
+        head = f"design: placement {pat} ({pi + 1}/{len(patterns)})"
+        prog(head)
         if certify_all:
-            row = []
-            for si, s in enumerate(scales):
-                prog(
-                    f"design: placement {pat} ({pi + 1}/{len(patterns)}) scale "
-                    f"{si + 1}/{len(scales)}"
-                )
-                cand = _place_candidate(sc, pat, float(s), rtol)
-                if cand is not None:
-                    out.append(cand)
-                    row.append(
-                        cand.peak_upper
-                        if min_decay is None or cand.decay_rate >= min_decay
-                        else math.inf
-                    )
-                else:
-                    row.append(math.inf)
-            vals = row
+            vals = _certified_row(sc, pat, scales, rtol, min_decay, out, prog, head)
         else:
             vals = [est(pat, float(s)) for s in scales]
         if not np.isfinite(vals).any():
             continue
         j = int(np.argmin(vals))
-        s_best = float(scales[j])
-        if refine > 0:
-            lo = math.log(scales[max(j - 1, 0)])
-            hi = math.log(scales[min(j + 1, len(scales) - 1)])
-            g = (math.sqrt(5.0) - 1.0) / 2.0
-            memo: dict[float, float] = {}
-
-            def f(x: float, memo: dict[float, float] = memo, pat: str = pat) -> float:
-                if x not in memo:
-                    memo[x] = est(pat, math.exp(x))
-                return memo[x]
-
-            for _ in range(refine):
-                c_, d_ = hi - g * (hi - lo), lo + g * (hi - lo)
-                if f(c_) <= f(d_):
-                    hi = d_
-                else:
-                    lo = c_
-            x_best = min(memo, key=memo.get) if memo else math.log(s_best)  # type: ignore[arg-type]
-            if memo and memo[x_best] < vals[j]:
-                s_best = math.exp(x_best)
+        s_best = _golden_refine(functools.partial(est.at_log, pat), scales, vals, j, refine)
         cand = _place_candidate(sc, pat, s_best, rtol)
         if cand is not None and not any(c.label == cand.label for c in out):
             out.append(cand)
     return out, sweep
+
+
+class _PlacementEstimate:
+    """Float peak estimate of the gain placed at ``pattern x scale x s_ref`` (ranking only).
+
+    Each evaluation is recorded in ``sweep``; a gain slower than ``min_decay`` ranks ``inf``.
+    """
+
+    def __init__(
+        self,
+        sc: Scenario,
+        W: np.ndarray,
+        C: np.ndarray,
+        ref: float,
+        min_decay: float | None,
+        sweep: list[dict[str, Any]],
+    ) -> None:
+        self.sc, self.W, self.C, self.ref = sc, W, C, ref
+        self.min_decay, self.sweep = min_decay, sweep
+
+    def __call__(self, pat: str, s: float) -> float:
+        from drmpc_verify.paper.observers import place_gain
+
+        W, C = self.W, self.C
+        shape = _pattern(self.sc, pat)
+        try:
+            L = place_gain(W, C, list(np.asarray(shape) * s * self.ref))
+        except (ScenarioError, np.linalg.LinAlgError):
+            return math.inf
+        A = W - np.outer(L, C)
+        v = _float_peak(A)
+        dec = float(-np.max(np.linalg.eigvals(A).real))
+        self.sweep.append(
+            {"pattern": pat, "scale": float(s), "peak_estimate": v, "decay_rate": dec}
+        )
+        return v if (self.min_decay is None or dec >= self.min_decay) else math.inf
+
+    def at_log(self, pat: str, x: float) -> float:
+        """The estimate at the scale ``e^x``."""
+        return self(pat, math.exp(x))
+
+
+def _certified_row(
+    sc: Scenario,
+    pat: str,
+    scales: Sequence[float],
+    rtol: float,
+    min_decay: float | None,
+    out: list[ObserverCandidate],
+    prog: Callable[[str], None],
+    head: str,
+) -> list[float]:
+    """The certified peak of every scale of ``pat`` (candidates appended to ``out``)."""
+    row = []
+    for si, s in enumerate(scales):
+        prog(f"{head} scale {si + 1}/{len(scales)}")
+        cand = _place_candidate(sc, pat, float(s), rtol)
+        if cand is not None:
+            out.append(cand)
+            row.append(
+                cand.peak_upper if min_decay is None or cand.decay_rate >= min_decay else math.inf
+            )
+        else:
+            row.append(math.inf)
+    return row
+
+
+def _golden_refine(
+    f: Callable[[float], float],
+    scales: Sequence[float],
+    vals: Sequence[float],
+    j: int,
+    refine: int,
+) -> float:
+    """Golden-section steps on ``f(log s)`` between the neighbours of grid point ``j``.
+
+    Returns the best scale seen (``scales[j]`` unless a refined one is strictly better).
+    """
+    s_best = float(scales[j])
+    if refine <= 0:
+        return s_best
+    lo = math.log(scales[max(j - 1, 0)])
+    hi = math.log(scales[min(j + 1, len(scales) - 1)])
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    memo: dict[float, float] = {}
+
+    def fm(x: float) -> float:
+        if x not in memo:
+            memo[x] = f(x)
+        return memo[x]
+
+    for _ in range(refine):
+        c_, d_ = hi - g * (hi - lo), lo + g * (hi - lo)
+        if fm(c_) <= fm(d_):
+            hi = d_
+        else:
+            lo = c_
+    x_best = min(memo, key=memo.get) if memo else math.log(s_best)  # type: ignore[arg-type]
+    if memo and memo[x_best] < vals[j]:
+        s_best = math.exp(x_best)
+    return s_best
 
 
 def lmi_search(
@@ -403,7 +456,6 @@ def lmi_search(
     require("clarabel", "the LMI observer search of `design`")
 
     W, C = _exo(sc)
-    n = W.shape[0]
     ref = _ref_speed(sc)
     alphas = list(alphas) if alphas is not None else list(ref * np.geomspace(1 / 64, 2.0, 7))
     if min_decay is not None and min_decay > 0 and min_decay not in alphas:
@@ -412,39 +464,83 @@ def lmi_search(
     out: list[ObserverCandidate] = []
     if include_dissipative:
         prog("design: LMI alpha = 0 (closed form)")
-        c2 = float(C @ C)
+        cand = _dissipative_candidate(W, C, ref, rtol)
+        if cand is not None:
+            out.append(cand)
+    pending = _lmi_gains(cp, W, C, alphas, prog)
+    if not certify_all and pending:
+        pending = _best_estimate(pending, W, C, min_decay)
+    return out + _lmi_candidates(pending, W, C, rtol)
 
-        def decay(lam: float) -> float:
-            return float(-np.max(np.linalg.eigvals(W - lam * np.outer(C, C)).real))
 
-        lo, hi = math.log(ref * 1e-3 / c2), math.log(ref * 1e3 / c2)
-        xs = np.linspace(lo, hi, 41)
-        j = int(np.argmax([decay(math.exp(x)) for x in xs]))
-        a_, b_ = xs[max(j - 1, 0)], xs[min(j + 1, 40)]
-        g = (math.sqrt(5.0) - 1.0) / 2.0
-        for _ in range(40):
-            c_, d_ = b_ - g * (b_ - a_), a_ + g * (b_ - a_)
-            if decay(math.exp(c_)) >= decay(math.exp(d_)):
-                b_ = d_
-            else:
-                a_ = c_
-        lam = math.exp(0.5 * (a_ + b_))
-        lam_d = max(round(lam * 64.0), 1) / 64.0
-        lam = lam_d if decay(lam_d) >= 0.99 * decay(lam) else lam
+def _lmi_candidates(
+    pending: list[_Pending], W: np.ndarray, C: np.ndarray, rtol: float
+) -> list[ObserverCandidate]:
+    """The LMI gains with their certified peaks (those that enclose)."""
+    out: list[ObserverCandidate] = []
+    for alpha, L, kv, kchk, status in pending:
         cand = _candidate(
             "lmi",
-            f"alpha = 0: L = {lam:g} C^T (P = I, kappa = 1)",
-            lam * C,
+            f"alpha = {alpha:.4g}",
+            L,
             W,
             C,
             rtol,
-            alpha=0.0,
-            kappa=1.0,
-            kappa_checked=1.0,
-            lmi_status="closed form",
+            alpha=alpha,
+            kappa=kv,
+            kappa_checked=kchk,
+            lmi_status=status,
         )
         if cand is not None:
             out.append(cand)
+    return out
+
+
+def _dissipative_candidate(
+    W: np.ndarray, C: np.ndarray, ref: float, rtol: float
+) -> ObserverCandidate | None:
+    """The closed-form ``alpha = 0`` gain ``L = lambda C^T`` with the fastest decay (kappa = 1)."""
+    c2 = float(C @ C)
+
+    def decay(lam: float) -> float:
+        return float(-np.max(np.linalg.eigvals(W - lam * np.outer(C, C)).real))
+
+    lo, hi = math.log(ref * 1e-3 / c2), math.log(ref * 1e3 / c2)
+    xs = np.linspace(lo, hi, 41)
+    j = int(np.argmax([decay(math.exp(x)) for x in xs]))
+    a_, b_ = xs[max(j - 1, 0)], xs[min(j + 1, 40)]
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    for _ in range(40):
+        c_, d_ = b_ - g * (b_ - a_), a_ + g * (b_ - a_)
+        if decay(math.exp(c_)) >= decay(math.exp(d_)):
+            b_ = d_
+        else:
+            a_ = c_
+    lam = math.exp(0.5 * (a_ + b_))
+    lam_d = max(round(lam * 64.0), 1) / 64.0
+    lam = lam_d if decay(lam_d) >= 0.99 * decay(lam) else lam
+    return _candidate(
+        "lmi",
+        f"alpha = 0: L = {lam:g} C^T (P = I, kappa = 1)",
+        lam * C,
+        W,
+        C,
+        rtol,
+        alpha=0.0,
+        kappa=1.0,
+        kappa_checked=1.0,
+        lmi_status="closed form",
+    )
+
+
+_Pending = tuple[float, np.ndarray, float, "float | None", str]
+
+
+def _lmi_gains(
+    cp: Any, W: np.ndarray, C: np.ndarray, alphas: Sequence[float], prog: Callable[[str], None]
+) -> list[_Pending]:
+    """``(alpha, L, kappa, kappa_checked, status)`` of each LMI the solver solves optimally."""
+    n = W.shape[0]
     P = cp.Variable((n, n), symmetric=True)
     Y = cp.Variable((n, 1))
     kap = cp.Variable()
@@ -478,29 +574,19 @@ def lmi_search(
             else None
         )
         pending.append((float(alpha), L, float(kap.value), kchk, str(prob.status)))
-    if not certify_all and pending:
-        est = []
-        for _a, L_, *_r in pending:
-            A_ = W - np.outer(L_, C)
-            dec = float(-np.max(np.linalg.eigvals(A_).real))
-            est.append(_float_peak(A_) if min_decay is None or dec >= min_decay else math.inf)
-        pending = [pending[int(np.argmin(est))]] if np.isfinite(est).any() else []
-    for alpha, L, kv, kchk, status in pending:
-        cand = _candidate(
-            "lmi",
-            f"alpha = {alpha:.4g}",
-            L,
-            W,
-            C,
-            rtol,
-            alpha=alpha,
-            kappa=kv,
-            kappa_checked=kchk,
-            lmi_status=status,
-        )
-        if cand is not None:
-            out.append(cand)
-    return out
+    return pending
+
+
+def _best_estimate(
+    pending: list[_Pending], W: np.ndarray, C: np.ndarray, min_decay: float | None
+) -> list[_Pending]:
+    """The LMI gain with the smallest float peak estimate (decay rate ``>= min_decay``)."""
+    est = []
+    for _a, L_, *_r in pending:
+        A_ = W - np.outer(L_, C)
+        dec = float(-np.max(np.linalg.eigvals(A_).real))
+        est.append(_float_peak(A_) if min_decay is None or dec >= min_decay else math.inf)
+    return [pending[int(np.argmin(est))]] if np.isfinite(est).any() else []
 
 
 def _choose_observer(
