@@ -153,6 +153,58 @@ def _grid_margins(
     return out
 
 
+def _region_window(
+    pb: _Pb,
+    prm: Mapping[str, Any],
+    k1: float,
+    k2: float,
+    n: int,
+    varrho_range: tuple[float, float] | None,
+    eps_range: tuple[float, float] | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ``varrho`` and ``eps`` axes of :func:`region_map` (defaults: see its docstring)."""
+    K = math.hypot(k1, k2)
+    al0, al1 = pb.r_coeffs()
+    if varrho_range is None:
+        b = pb.bounds(np.array([0.0]), np.array([k1]), np.array([k2]), prm, None)
+        lo, hi = float(b["vlo"][0]), float(min(b["vhi"][0], b["vcap"]))
+        if not hi > lo:
+            lo, hi = min(lo, hi), max(lo, hi)
+        lo0, hi0 = max(0.0, lo - 0.4 * max(hi - lo, lo)), hi + 0.4 * max(hi - lo, 1e-3 * pb.a)
+        varrho_range = (lo0, min(hi0, al0 / al1 * 0.999))
+    v = np.linspace(varrho_range[0], varrho_range[1], n)
+    if eps_range is None:
+        rr_ = (al0 - al1 * v) / K
+        beta = (pb.T - pb.delta) / pb.T
+        w = 1 - beta
+        eps_range = (float(np.min(rr_)) * (1 - 3 * w), float(np.max(rr_)) * (1 + w))
+    e = np.linspace(max(eps_range[0], 1e-12), eps_range[1], n)
+    return v, e
+
+
+def _grid_free_verdicts(pb: _Pb, ev: Mapping[str, tuple[float, bool]]) -> tuple[bool, bool]:
+    """``(static_ok, fixed_ok)``: the conditions that do not vary over the (varrho, eps) grid.
+
+    ``static_ok``: Lemma 1, the DOB (14) gain bound (and, literal ``lambda_r``, Lemma 1's
+    ``|vr|``); ``fixed_ok`` adds the design-independent conditions and Assumptions 1-2.
+    """
+    static_ok = all(
+        ev[i][1]
+        for i in ("lemma1.pq1", "lemma1.pq2", "lemma1.k1", "lemma1.k2", "lemma1.eq12")
+        if i in ev
+    )
+    if "observer.dob14_error_bound" in ev:
+        static_ok &= ev["observer.dob14_error_bound"][1]
+    if pb.lam == "literal" and "lemma1.vr" in ev:
+        static_ok &= ev["lemma1.vr"][1]
+    fixed_ok = (
+        static_ok
+        and all(h for (_n, h) in pb.const.values())
+        and all(ev[i][1] for i in pb.eta_ids() if i in ev)
+    )
+    return static_ok, fixed_ok
+
+
 def region_map(
     scenario: Scenario,
     *,
@@ -194,38 +246,11 @@ def region_map(
     pb, base = _problem_for(scenario, reading)
     prm = pb.params()
     k1, k2 = scenario.terminal.k1, scenario.terminal.k2
-    K = math.hypot(k1, k2)
-    al0, al1 = pb.r_coeffs()
-    if varrho_range is None:
-        b = pb.bounds(np.array([0.0]), np.array([k1]), np.array([k2]), prm, None)
-        lo, hi = float(b["vlo"][0]), float(min(b["vhi"][0], b["vcap"]))
-        if not hi > lo:
-            lo, hi = min(lo, hi), max(lo, hi)
-        lo0, hi0 = max(0.0, lo - 0.4 * max(hi - lo, lo)), hi + 0.4 * max(hi - lo, 1e-3 * pb.a)
-        varrho_range = (lo0, min(hi0, al0 / al1 * 0.999))
-    v = np.linspace(varrho_range[0], varrho_range[1], n)
-    if eps_range is None:
-        rr_ = (al0 - al1 * v) / K
-        beta = (pb.T - pb.delta) / pb.T
-        w = 1 - beta
-        eps_range = (float(np.min(rr_)) * (1 - 3 * w), float(np.max(rr_)) * (1 + w))
-    e = np.linspace(max(eps_range[0], 1e-12), eps_range[1], n)
+    v, e = _region_window(pb, prm, k1, k2, n, varrho_range, eps_range)
     V, E = np.meshgrid(v, e)
     margins = _grid_margins(pb, prm, k1, k2, V, E)
-    ev = pb.evaluate(k1, k2, float(v[0]), float(e[-1]), prm)
-    static_ok = all(
-        ev[i][1]
-        for i in ("lemma1.pq1", "lemma1.pq2", "lemma1.k1", "lemma1.k2", "lemma1.eq12")
-        if i in ev
-    )
-    if "observer.dob14_error_bound" in ev:
-        static_ok &= ev["observer.dob14_error_bound"][1]
-    if pb.lam == "literal" and "lemma1.vr" in ev:
-        static_ok &= ev["lemma1.vr"][1]
-    fixed_ok = (
-        static_ok
-        and all(h for (_n, h) in pb.const.values())
-        and all(ev[i][1] for i in pb.eta_ids() if i in ev)
+    static_ok, fixed_ok = _grid_free_verdicts(
+        pb, pb.evaluate(k1, k2, float(v[0]), float(e[-1]), prm)
     )
     adm = np.ones(V.shape, dtype=bool) & static_ok
     from drmpc_verify.certify.table import FORMULAS
@@ -250,6 +275,34 @@ def region_map(
     )
 
 
+def _axes(ax: Any, figsize: tuple[float, float]) -> tuple[Any, Any]:
+    """``(matplotlib, ax)``: the given axes, or those of a new figure (Agg backend)."""
+    from drmpc_verify._extras import require
+
+    matplotlib = require("matplotlib", "the design figures")
+    if ax is None:
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+
+        _fig, ax = plt.subplots(figsize=figsize)
+    return matplotlib, ax
+
+
+def _hline(ax: Any, y: float, label: str, *, color: str = "k", linestyle: str = "--") -> None:
+    """A labelled horizontal reference line (a declared bound, a lower limit)."""
+    ax.axhline(y, color=color, linestyle=linestyle, linewidth=1, label=label)
+
+
+def _finish(ax: Any, xlabel: str, ylabel: str, title: str) -> Any:
+    """Axis labels, a small title and legend, a light grid; returns ``ax``."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(True, which="both", alpha=0.3)
+    return ax
+
+
 def plot_region_map(rm: RegionMap, ax: Any = None) -> Any:
     """Plot a :class:`RegionMap`: admissible region shaded, each condition's boundary labelled.
 
@@ -266,14 +319,7 @@ def plot_region_map(rm: RegionMap, ax: Any = None) -> Any:
     matplotlib.axes.Axes
         The axes drawn into (``varrho`` in m/s on x, ``eps`` in m on y, the design as a star).
     """
-    from drmpc_verify._extras import require
-
-    matplotlib = require("matplotlib", "the design figures")
-    if ax is None:
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-
-        _fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    matplotlib, ax = _axes(ax, (7.5, 5.5))
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
@@ -427,24 +473,11 @@ def plot_peak_map(pm: PeakMap, ax: Any = None) -> Any:
     matplotlib.axes.Axes
         The axes drawn into (scaling factor on x, ``sup_t ||e^{(W-LC)t}||`` of (32) on y).
     """
-    if ax is None:
-        from drmpc_verify._extras import require
-
-        matplotlib = require("matplotlib", "the design figures")
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-
-        _fig, ax = plt.subplots(figsize=(7, 4.5))
+    _mpl, ax = _axes(ax, (7, 4.5))
     for pat, d in pm.patterns.items():
         ax.fill_between(pm.scales, d["lower"], d["upper"], alpha=0.3)
         ax.loglog(pm.scales, d["upper"], marker=".", label=f"{pat} poles (certified enclosure)")
-    ax.axhline(
-        1.0,
-        color="k",
-        linestyle="--",
-        linewidth=1,
-        label="lower limit 1 (attained by L = lambda C^T, dissipative)",
-    )
+    _hline(ax, 1.0, "lower limit 1 (attained by L = lambda C^T, dissipative)")
     if pm.scenario_scale is not None and "scenario" in pm.patterns:
         d = pm.patterns["scenario"]
         j = int(np.argmin(np.abs(np.log(pm.scales / pm.scenario_scale))))
@@ -457,12 +490,12 @@ def plot_peak_map(pm: PeakMap, ax: Any = None) -> Any:
             linestyle="none",
             label="scenario's poles",
         )
-    ax.set_xlabel(f"pole-scaling factor s [-] (mean |pole| = s x {pm.reference_speed:.3g} 1/s)")
-    ax.set_ylabel("sup_t ||exp((W - LC) t)||_2 [-]")
-    ax.set_title(pm.title, fontsize=9)
-    ax.legend(fontsize=7)
-    ax.grid(True, which="both", alpha=0.3)
-    return ax
+    return _finish(
+        ax,
+        f"pole-scaling factor s [-] (mean |pole| = s x {pm.reference_speed:.3g} 1/s)",
+        "sup_t ||exp((W - LC) t)||_2 [-]",
+        pm.title,
+    )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -495,6 +528,44 @@ class EtaMap:
             "reading": self.reading.to_dict(),
             "title": self.title,
         }
+
+
+def _eta_sup(pb: _Pb) -> float:
+    """The model's largest eta with a certified design (NaN: none), as ``max-eta`` finds it."""
+    sup, _, _ = _param_limit(_Solver(pb), pb.params(), "eta", _eta_floor(pb), pb.a, rounds=2)
+    return math.nan if sup is None else sup
+
+
+def _eta_over_gains(
+    pb: _Pb, speeds: np.ndarray, progress: Callable[[str], None] | None
+) -> np.ndarray:
+    """Theorem 1 (1): the largest eta per observer gain ``L1`` of (15)."""
+    vals = []
+    for i, L1 in enumerate(speeds):
+        if progress:
+            progress(f"eta map: L1 {i + 1}/{len(speeds)}")
+        pb.L1 = float(L1)
+        vals.append(_eta_sup(pb))
+    return np.array(vals)
+
+
+def _eta_over_peaks(
+    pb: _Pb, pm: PeakMap, progress: Callable[[str], None] | None
+) -> dict[str, np.ndarray]:
+    """Theorem 1 (2): the largest eta per pole pattern and scale, at its certified peak (32)."""
+    series: dict[str, np.ndarray] = {}
+    for pat, d in pm.patterns.items():
+        vals = []
+        for i, pk in enumerate(d["upper"]):
+            if progress:
+                progress(f"eta map: {pat} {i + 1}/{len(pm.scales)}")
+            if not math.isfinite(pk):
+                vals.append(math.nan)
+                continue
+            pb.peak = float(pk)
+            vals.append(_eta_sup(pb))
+        series[f"{pat} poles"] = np.array(vals)
+    return series
 
 
 def eta_map(
@@ -543,22 +614,13 @@ def eta_map(
     """
     pb, _base = _problem_for(scenario, reading, free=True)
     rd = Reading(tightening=pb.tight, lambda_r=pb.lam, compensation=pb.comp)
-    series: dict[str, np.ndarray] = {}
     if scenario.observer.type.applies("theorem1.1"):  # the scalar gain L1 of (15)
         speeds = np.asarray(
             list(L1s)
             if L1s is not None
             else float(scenario.observer.L1 or math.nan) * np.geomspace(1 / 32, 8, 21)
         )
-        vals = []
-        for i, L1 in enumerate(speeds):
-            if progress:
-                progress(f"eta map: L1 {i + 1}/{len(speeds)}")
-            pb.L1 = float(L1)
-            sol = _Solver(pb)
-            sup, _, _ = _param_limit(sol, pb.params(), "eta", _eta_floor(pb), pb.a, rounds=2)
-            vals.append(math.nan if sup is None else sup)
-        series["DOB (14)"] = np.array(vals)
+        series = {scenario.observer.type.title: _eta_over_gains(pb, speeds, progress)}
         label = "observer gain L1 [1/s] (error pole of (15) at -L1)"
     else:
         pm = (
@@ -567,19 +629,7 @@ def eta_map(
             else peak_map(scenario, patterns=patterns, scales=scales, progress=progress)
         )
         speeds = pm.scales
-        for pat, d in pm.patterns.items():
-            vals = []
-            for i, pk in enumerate(d["upper"]):
-                if progress:
-                    progress(f"eta map: {pat} {i + 1}/{len(speeds)}")
-                if not math.isfinite(pk):
-                    vals.append(math.nan)
-                    continue
-                pb.peak = float(pk)
-                sol = _Solver(pb)
-                sup, _, _ = _param_limit(sol, pb.params(), "eta", _eta_floor(pb), pb.a, rounds=2)
-                vals.append(math.nan if sup is None else sup)
-            series[f"{pat} poles"] = np.array(vals)
+        series = _eta_over_peaks(pb, pm, progress)
         label = f"pole-scaling factor s [-] (mean |pole| = s x {pm.reference_speed:.3g} 1/s)"
     return EtaMap(
         speeds=np.asarray(speeds, dtype=float),
@@ -609,34 +659,16 @@ def plot_eta_map(em: EtaMap, ax: Any = None) -> Any:
         The axes drawn into (observer speed on x, the largest ``eta`` of Assumption 1 in m/s on
         y).
     """
-    if ax is None:
-        from drmpc_verify._extras import require
-
-        matplotlib = require("matplotlib", "the design figures")
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-
-        _fig, ax = plt.subplots(figsize=(7, 4.5))
+    _mpl, ax = _axes(ax, (7, 4.5))
     for name, vals in em.series.items():
         ax.semilogx(em.speeds, vals, marker=".", label=f"eta_max, {name}")
-    ax.axhline(
-        em.eta_declared,
-        color="k",
-        linestyle="--",
-        linewidth=1,
-        label=f"declared eta = {em.eta_declared:.4g} m/s",
-    )
+    _hline(ax, em.eta_declared, f"declared eta = {em.eta_declared:.4g} m/s")
     if em.disturbance_sup is not None:
-        ax.axhline(
+        _hline(
+            ax,
             em.disturbance_sup,
+            f"true sup|d_v| = {em.disturbance_sup:.5g} m/s",
             color="r",
             linestyle=":",
-            linewidth=1,
-            label=f"true sup|d_v| = {em.disturbance_sup:.5g} m/s",
         )
-    ax.set_xlabel(em.speed_label)
-    ax.set_ylabel("largest eta with a certified design [m/s]")
-    ax.set_title(em.title, fontsize=9)
-    ax.legend(fontsize=7)
-    ax.grid(True, which="both", alpha=0.3)
-    return ax
+    return _finish(ax, em.speed_label, "largest eta with a certified design [m/s]", em.title)
