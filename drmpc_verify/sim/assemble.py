@@ -16,29 +16,25 @@ from drmpc_verify.paper.terminal import tightened_index
 from drmpc_verify.sim.result import SCHEMA, SimulationResult, _ro
 
 if TYPE_CHECKING:
-    from drmpc_verify.sim.steps import Loop
+    from drmpc_verify.sim.steps import Loop, Run
 
 __all__ = ["assemble"]
 
 
 def assemble(
     loop: Loop,
-    rec: dict[str, np.ndarray],
+    run: Run,
     *,
-    Kd: int,
-    termination: str,
     plant_desc: dict[str, Any],
     compensation: str,
-    build_time: float,
-    t_loop0: float,
     implementation: dict[str, Any] | None = None,
     implementation_arrays: dict[str, np.ndarray] | None = None,
 ) -> SimulationResult:
-    """The :class:`SimulationResult` of the first ``Kd`` steps of the preallocated ``rec``
-    (:func:`drmpc_verify.sim.steps.new_records`), the loop having started at ``t_loop0``
-    (``time.perf_counter``) after ``build_time`` s of set-up."""
+    """The :class:`SimulationResult` of the steps the run did (``run.k_done``), with the
+    timings of its set-up, its loop and the whole call."""
     t_end = time.perf_counter()
-    timings = (build_time, t_end - t_loop0, t_end - loop.t_wall0)
+    timings = (run.build_time, t_end - run.t_loop0, t_end - loop.t_wall0)
+    rec, Kd, termination = run.rec, run.k_done, run.termination
     sc, constants = loop.scenario, loop.constants
     a, rho = sc.robot.a, sc.robot.rho
     tt = rec["t"][: Kd + 1]

@@ -37,15 +37,7 @@ from drmpc_verify.errors import OptionError, ScenarioError
 from drmpc_verify.sim.assemble import _COMP_TEXT, assemble
 from drmpc_verify.sim.plant import build_plant
 from drmpc_verify.sim.result import SimulationResult
-from drmpc_verify.sim.steps import (
-    Buffered,
-    Loop,
-    new_records,
-    record_interval,
-    simpson_weights,
-    solve_step,
-    stopped,
-)
+from drmpc_verify.sim.steps import Buffered, Loop, Run, simpson_weights
 
 if TYPE_CHECKING:
     from drmpc_verify.paper.disturbances import Signal
@@ -240,8 +232,8 @@ def _paper_loop(loop: Loop) -> SimulationResult:
     sc, ocp, sig, K = loop.scenario, loop.ocp, loop.sig, loop.K
     comp_mode = sc.reading.compensation if loop.compensates else "held"
     plant = build_plant(sc, substeps=loop.substeps, compensation=comp_mode, compile=loop.compile)
-    build_time = time.perf_counter() - loop.t_wall0
-    rec = new_records(K, sc.horizon.N, sc.horizon.delta)
+    run = Run(loop, build_time=time.perf_counter() - loop.t_wall0)
+    rec = run.rec
     t, dhat = rec["t"], rec["dhat"]
     X = np.zeros(plant.n)
     X[:3] = sc.follower.pose0
@@ -257,17 +249,12 @@ def _paper_loop(loop: Loop) -> SimulationResult:
     )
     rec["xi_f"][0] = X[:3]
     dhat[0] = float(plant.dhat_fun(X))
-    plan = None
-    termination = "completed"
-    k_done = 0
-    t_loop0 = time.perf_counter()
+    run.start()
     for k in range(K):
         tk = t[k]
-        plan, why = solve_step(ocp, rec, k, X[:3].copy(), tk, plan)
-        if plan is None:
-            termination = why
+        if not run.solve(ocp, k, X[:3].copy(), tk):
             break
-        us = np.array(plan.u[0], dtype=float)
+        us = np.array(run.plan.u[0], dtype=float)
         ua = us.copy()
         if loop.compensates:
             ua[0] -= dhat[k]  # (30)
@@ -280,7 +267,7 @@ def _paper_loop(loop: Loop) -> SimulationResult:
         uin[:] = ua if comp_mode == "held" else us
         din[:] = np.asarray(sig.value(plant.sample_times(tk)), dtype=float)
         if not step():
-            termination = stopped(tk, k, "the plant integration failed")
+            run.stop(tk, k, "the plant integration failed")
             break
         X = Xout.copy()
         # what the compensation leaves in (3): d_v(tau) - comp(tau); held: comp = dhat_v(t_k)
@@ -290,21 +277,16 @@ def _paper_loop(loop: Loop) -> SimulationResult:
         else:
             comp = step.args[3] if CeW is not None else (dhat[k] if loop.compensates else 0.0)
             res = float(simpson_w @ np.abs(din - comp))
-        record_interval(rec, k, X, plan, int_e=X[-1], int_res=res, max_e=emax_out[0])
         rec["xi_f"][k + 1] = X[:3]
         dhat[k + 1] = dhat_out[0]
-        k_done = k + 1
+        run.record_interval(k, X, int_e=X[-1], int_res=res, max_e=emax_out[0])
         if loop.progress is not None:
             loop.progress(k + 1, K)
     return assemble(
         loop,
-        rec,
-        Kd=k_done,
-        termination=termination,
+        run,
         plant_desc=plant.to_dict(),
         compensation=_COMP_TEXT[comp_mode] if loop.compensates else "none: u = u*",
-        build_time=build_time,
-        t_loop0=t_loop0,
     )
 
 

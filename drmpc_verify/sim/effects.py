@@ -285,7 +285,7 @@ def _build_segment(kind, L1, L, W, C, rho, M, continuous) -> tuple[Any, int]:  #
 # --------------------------------------------------------------------------- the loop
 def simulate_effects(loop: steps.Loop) -> SimulationResult:
     """Closed loop of Algorithm 1 with the scenario's implementation effects (module docstring)."""
-    return _EffectsLoop(loop).run()
+    return _EffectsLoop(loop).execute()
 
 
 class _Measurement:
@@ -323,7 +323,7 @@ class _EffectsLoop:
         self.obs = design_observer(sc.observer)
         self.nzc = n - 4
         self.M = int(loop.substeps)
-        self.build_time = time.perf_counter() - loop.t_wall0
+        self.run = steps.Run(loop, build_time=time.perf_counter() - loop.t_wall0)
         self.measure = _Measurement(impl, loop.duration)
         self.dob = None
         if not self.continuous:
@@ -333,7 +333,7 @@ class _EffectsLoop:
         self.m_del = int(math.floor(tau / self.delta + _EPS_T))
         f_del = tau - self.m_del * self.delta
         self.f_del = 0.0 if f_del < _EPS_T * self.delta else f_del
-        self.rec = steps.new_records(loop.K, sc.horizon.N, self.delta)
+        self.rec = self.run.rec
         K = loop.K
         self.ia = {
             "xi_measured": np.full((K + 1, 3), np.nan),
@@ -480,38 +480,30 @@ class _EffectsLoop:
         self.rec["dhat"][k] = self.current_dhat(tk)
 
     # ------------------------------------------------------------------ the run
-    def run(self) -> SimulationResult:
+    def execute(self) -> SimulationResult:
         """Every step (events at ``t_k``: DOB sample, then the OCP, then a command arrival)."""
-        loop, rec, delta = self.loop, self.rec, self.delta
-        plan = None
-        termination = "completed"
-        k_done = 0
-        t_loop0 = time.perf_counter()
+        loop, run, delta = self.loop, self.run, self.delta
+        run.start()
         for k in range(loop.K):
-            tk = rec["t"][k]
+            tk = self.rec["t"][k]
             self.samples = 0
             if self.dob is not None and self.next_dob * self.hd <= tk + _EPS_T * delta:
                 self.dob_sample(tk)
             self.record_state(k, tk)
-            plan, why = steps.solve_step(
-                loop.ocp, rec, k, self.ia["xi_measured"][k].copy(), tk, plan
-            )
-            if plan is None:
-                termination = why
+            if not run.solve(loop.ocp, k, self.ia["xi_measured"][k].copy(), tk):
                 break
-            us = np.array(plan.u[0], dtype=float)
+            us = np.array(run.plan.u[0], dtype=float)
             self.cmds[k] = us
             got = self.interval(k, tk, us)
             if got is None:
-                termination = steps.stopped(tk, k, "the plant integration failed")
+                run.stop(tk, k, "the plant integration failed")
                 break
             self.ia["u_plant_end"][k] = self.u_plant
             I_tot, e_max, res_int = got
-            steps.record_interval(rec, k, self.X, plan, int_e=I_tot, int_res=res_int, max_e=e_max)
-            k_done = k + 1
+            run.record_interval(k, self.X, int_e=I_tot, int_res=res_int, max_e=e_max)
             gap = float(np.hypot(*(self.X[:2] - self.ref_xy(tk + delta))))
             if gap > self.diverge_at:
-                termination = steps.stopped(
+                run.stop(
                     tk + delta,
                     k + 1,
                     f"the closed loop diverged (distance to the reference {gap:.3g} m > "
@@ -521,10 +513,11 @@ class _EffectsLoop:
             self.ia["dob_updates"][k] = self.samples
             if loop.progress is not None:
                 loop.progress(k + 1, loop.K)
-        return self.result(k_done, termination, t_loop0)
+        return self.result()
 
-    def result(self, Kd: int, termination: str, t_loop0: float) -> SimulationResult:
+    def result(self) -> SimulationResult:
         """The state at the end, the implementation's records, the result."""
+        Kd = self.run.k_done
         self.record_state(Kd, self.rec["t"][Kd])
         K = self.loop.K
         arrays = {k_: (v[: Kd + 1] if v.shape[0] == K + 1 else v[:Kd]) for k_, v in self.ia.items()}
@@ -543,13 +536,9 @@ class _EffectsLoop:
         }
         return assemble(
             self.loop,
-            self.rec,
-            Kd=Kd,
-            termination=termination,
+            self.run,
             plant_desc=plant_desc,
             compensation=comp,
-            build_time=self.build_time,
-            t_loop0=t_loop0,
             implementation=self.impl.describe(),
             implementation_arrays=arrays,
         )

@@ -1,9 +1,9 @@
-"""The steps of Algorithm 1 that both closed loops share (Sec. IV-C): :func:`solve_step`.
+"""The steps of Algorithm 1 that both closed loops share (Sec. IV-C): :class:`Run`.
 
 :mod:`.closed_loop` (the paper's loop) and :mod:`.effects` (the loop with implementation
 effects, Sec. VI-B) differ in what happens inside a sampling interval; at every ``t_k`` they
-both solve the OCP and fall back on the candidate (31) (:func:`solve_step`, Algorithm 1,
-steps 2-3), record the interval (:func:`record_interval`) into the same preallocated arrays
+both solve the OCP and fall back on the candidate (31) (:meth:`Run.solve`, Algorithm 1,
+steps 2-3), record the interval (:meth:`Run.record_interval`) into the same preallocated arrays
 (:func:`new_records`), call their compiled integrator through CasADi's buffer interface
 (:class:`Buffered`), weigh RK4 stage samples by Simpson's rule (:func:`simpson_weights`) and
 end in the same :class:`~drmpc_verify.sim.result.SimulationResult`
@@ -12,6 +12,7 @@ end in the same :class:`~drmpc_verify.sim.result.SimulationResult`
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -21,52 +22,80 @@ import numpy as np
 if TYPE_CHECKING:
     from drmpc_verify.scenario import Scenario
 
-__all__ = [
-    "Buffered",
-    "Loop",
-    "new_records",
-    "record_interval",
-    "simpson_weights",
-    "solve_step",
-    "stopped",
-]
+__all__ = ["Buffered", "Loop", "Run", "new_records", "simpson_weights", "stopped"]
 
 
-def solve_step(
-    ocp: Any, rec: dict[str, np.ndarray], k: int, y: np.ndarray, tk: float, plan: Any
-) -> tuple[Any, str]:
-    """Algorithm 1, steps 2-3 at ``t_k``: the plan to apply, recorded in ``rec[.][k]``.
+class Run:
+    """A run in progress: its records (:func:`new_records`), the plan in force, how far it got
+    and why it ended; :func:`drmpc_verify.sim.assemble.assemble` makes the result of it."""
 
-    Solves the OCP from the measured pose ``y`` (warm-started from ``plan``, the plan of
-    ``t_{k-1}``); if the solve fails, the candidate (31) built from ``plan``.  Returns
-    ``(plan, "")``, or ``(None, termination)`` when the solve failed at the first step
-    (no previous optimum for the candidate: the run stops).
-    """
-    sol = ocp.solve(y, tk, warm=plan)
-    rec["status"][k] = sol.status
-    rec["method"][k] = sol.method
-    rec["success"][k] = sol.success
-    rec["iters"][k] = sol.iterations
-    rec["stime"][k] = sol.solve_time
-    if sol.success:
-        plan = sol
-        rec["V"][k] = sol.J
-    elif plan is None:
-        return None, stopped(
-            tk,
-            k,
-            f"the OCP has no solution ({sol.status}) and there is no previous optimum for the "
-            "candidate (31)",
-        )
-    else:
-        plan = ocp.candidate_solution(plan, y, tk, status=sol.status)
-        rec["cand"][k] = True
-        rec["method"][k] = "candidate(31)"
-    rec["u_star"][k] = plan.u[0]
-    rec["J_plan"][k] = plan.J
-    rec["pred_xi"][k] = plan.xi
-    rec["pred_u"][k] = plan.u
-    return plan, ""
+    def __init__(self, loop: Loop, build_time: float) -> None:
+        sc = loop.scenario
+        self.rec = new_records(loop.K, sc.horizon.N, sc.horizon.delta)
+        self.build_time = build_time  # s of set-up before the loop
+        self.plan: Any = None
+        self.k_done = 0
+        self.termination = "completed"
+        self.t_loop0 = time.perf_counter()
+
+    def start(self) -> None:
+        """The loop starts now (its timing)."""
+        self.t_loop0 = time.perf_counter()
+
+    def solve(self, ocp: Any, k: int, y: np.ndarray, tk: float) -> bool:
+        """Algorithm 1, steps 2-3 at ``t_k``: the plan to apply (:attr:`plan`), recorded in
+        ``rec[.][k]``.
+
+        Solves the OCP from the measured pose ``y`` (warm-started from the plan of
+        ``t_{k-1}``); if the solve fails, the candidate (31) built from that plan.  False when
+        the solve failed at the first step (no previous optimum for the candidate: the run
+        stops, :attr:`termination` says why).
+        """
+        rec, plan = self.rec, self.plan
+        sol = ocp.solve(y, tk, warm=plan)
+        rec["status"][k] = sol.status
+        rec["method"][k] = sol.method
+        rec["success"][k] = sol.success
+        rec["iters"][k] = sol.iterations
+        rec["stime"][k] = sol.solve_time
+        if sol.success:
+            plan = sol
+            rec["V"][k] = sol.J
+        elif plan is None:
+            self.stop(
+                tk,
+                k,
+                f"the OCP has no solution ({sol.status}) and there is no previous optimum for "
+                "the candidate (31)",
+            )
+            return False
+        else:
+            plan = ocp.candidate_solution(plan, y, tk, status=sol.status)
+            rec["cand"][k] = True
+            rec["method"][k] = "candidate(31)"
+        rec["u_star"][k] = plan.u[0]
+        rec["J_plan"][k] = plan.J
+        rec["pred_xi"][k] = plan.xi
+        rec["pred_u"][k] = plan.u
+        self.plan = plan
+        return True
+
+    def stop(self, t: float, k: int, why: str) -> None:
+        """The run stops at ``t`` (step ``k``) because ``why``."""
+        self.termination = stopped(t, k, why)
+
+    def record_interval(
+        self, k: int, X: np.ndarray, *, int_e: float, int_res: float, max_e: float
+    ) -> None:
+        """Record the interval ``[t_k, t_{k+1})`` that ended in the plant state ``X``:
+        ``int |e_dv|``, the residual's integral, ``max |e_dv|`` and the position error against
+        the plan; the run has done ``k + 1`` steps."""
+        rec = self.rec
+        rec["int_e"][k] = int_e
+        rec["int_res"][k] = int_res
+        rec["max_e"][k] = max_e
+        rec["p_fe"][k] = X[:2] - self.plan.xi[1, :2]
+        self.k_done = k + 1
 
 
 def stopped(t: float, k: int, why: str) -> str:
@@ -99,24 +128,6 @@ def new_records(K: int, N: int, delta: float) -> dict[str, np.ndarray]:
     }
 
 
-def record_interval(
-    rec: dict[str, np.ndarray],
-    k: int,
-    X: np.ndarray,
-    plan: Any,
-    *,
-    int_e: float,
-    int_res: float,
-    max_e: float,
-) -> None:
-    """Record the interval ``[t_k, t_{k+1})`` that ended in the plant state ``X``: ``int |e_dv|``,
-    the residual's integral, ``max |e_dv|`` and the position error against the plan."""
-    rec["int_e"][k] = int_e
-    rec["int_res"][k] = int_res
-    rec["max_e"][k] = max_e
-    rec["p_fe"][k] = X[:2] - plan.xi[1, :2]
-
-
 def simpson_weights(n: int) -> np.ndarray:
     """Composite Simpson weights ``[1, 4, 2, 4, ..., 2, 4, 1]`` on ``n`` (odd) equally spaced
     points, without the factor ``h/3``."""
@@ -131,14 +142,11 @@ class Buffered:
 
     ``args[i]`` and ``res[i]`` are the arrays bound to input and output ``i`` (sizes from the
     function); write the inputs in place, call, read the outputs (low call overhead in a loop).
-    ``inputs`` binds only the first ones (the others stay unbound: an input the function
-    does not read in this configuration).
     """
 
-    def __init__(self, F: Any, inputs: int | None = None) -> None:
+    def __init__(self, F: Any) -> None:
         self._buf, self._eval = F.buffer()
-        n_in = F.n_in() if inputs is None else inputs
-        self.args = [np.zeros(F.nnz_in(i)) for i in range(n_in)]
+        self.args = [np.zeros(F.nnz_in(i)) for i in range(F.n_in())]
         self.res = [np.zeros(F.nnz_out(i)) for i in range(F.n_out())]
         for i, a in enumerate(self.args):
             self._buf.set_arg(i, a.data)
