@@ -78,15 +78,8 @@ class SumOfSines:
     def value(self, t: Any) -> Any:
         """``d(t) = offset + sum_i A_i sin(c_i t + phi_i)``.
 
-        Parameters
-        ----------
-        t : float or array_like
-            Time(s) (s).
-
-        Returns
-        -------
-        float or ndarray
-            ``d(t)`` (m/s), a float for a scalar ``t``, else an array of ``t``'s shape.
+        ``t``: time(s) (s).  Returns ``d(t)`` (m/s), a float for a scalar ``t``, else an array
+        of ``t``'s shape.
         """
         t = np.asarray(t, dtype=float)
         out = np.full(t.shape, self.offset)
@@ -97,15 +90,8 @@ class SumOfSines:
     def derivative(self, t: Any) -> Any:
         """``d'(t) = sum_i A_i c_i cos(c_i t + phi_i)``.
 
-        Parameters
-        ----------
-        t : float or array_like
-            Time(s) (s).
-
-        Returns
-        -------
-        float or ndarray
-            ``d'(t)`` (m/s^2), a float for a scalar ``t``, else an array of ``t``'s shape.
+        ``t``: time(s) (s).  Returns ``d'(t)`` (m/s^2), a float for a scalar ``t``, else an
+        array of ``t``'s shape.
         """
         t = np.asarray(t, dtype=float)
         out = np.zeros(t.shape)
@@ -167,30 +153,15 @@ class CallableSignal:
     def value(self, t: Any) -> Any:
         """``d(t)``: the wrapped ``fn`` applied to ``t``.
 
-        Parameters
-        ----------
-        t : float or array_like
-            Time(s) (s).
-
-        Returns
-        -------
-        float or ndarray
-            ``fn(t)`` (m/s).
+        ``t``: time(s) (s).  Returns ``fn(t)`` (m/s).
         """
         return self.fn(t)
 
     def derivative(self, t: Any) -> Any:
         """``d'(t)``: ``dfn(t)``, or a central difference of ``fn`` with ``h = 1e-6``.
 
-        Parameters
-        ----------
-        t : float or array_like
-            Time(s) (s).
-
-        Returns
-        -------
-        float or ndarray
-            ``d'(t)`` (m/s^2); the difference quotient is for reporting only.
+        ``t``: time(s) (s).  Returns ``d'(t)`` (m/s^2); the difference quotient is for
+        reporting only.
         """
         if self.dfn is not None:
             return self.dfn(t)

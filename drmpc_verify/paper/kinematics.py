@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from drmpc_verify._docstrings import fill_doc
+
 __all__ = [
     "FRAME_CONVENTIONS",
     "B1",
@@ -44,18 +46,20 @@ def _xp(xp: Any):
     return np if xp is None else xp
 
 
+def _column(xp: Any, *entries: Any) -> Any:
+    """``entries`` as a NumPy vector, or a CasADi column when ``xp`` is casadi."""
+    return np.array(entries) if xp is np else xp.vertcat(*entries)
+
+
+@fill_doc
 def B1(theta, rho: float, xp: Any = None):
     """Input matrix ``B1(theta)`` of (3): ``[[cos, -rho sin], [sin, rho cos], [0, 1]]``.
 
     Parameters
     ----------
-    theta : float or casadi.SX
-        Heading ``theta_f`` of the follower (rad).
-    rho : float
-        Half the wheel base, the offset of the head point (m); 0.0267 m in Sec. VI.
-    xp : module, optional
-        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
-        SX/MX symbols and the result is a CasADi column).
+    %(theta)s
+    %(rho)s
+    %(xp)s
 
     Returns
     -------
@@ -73,6 +77,7 @@ def B1(theta, rho: float, xp: Any = None):
     return xp.vertcat(xp.horzcat(c, -rho * s), xp.horzcat(s, rho * c), xp.horzcat(0, 1))
 
 
+@fill_doc
 def B2(theta, xp: Any = None):
     """Disturbance direction ``B2(theta)`` of (3): ``[cos, sin, 0]^T``.
 
@@ -80,11 +85,8 @@ def B2(theta, xp: Any = None):
 
     Parameters
     ----------
-    theta : float or casadi.SX
-        Heading ``theta_f`` of the follower (rad).
-    xp : module, optional
-        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
-        SX/MX symbols and the result is a CasADi column).
+    %(theta)s
+    %(xp)s
 
     Returns
     -------
@@ -97,11 +99,10 @@ def B2(theta, xp: Any = None):
     """
     xp = _xp(xp)
     c, s = xp.cos(theta), xp.sin(theta)
-    if xp is np:
-        return np.array([c, s, 0.0])
-    return xp.vertcat(c, s, 0)
+    return _column(xp, c, s, 0.0)
 
 
+@fill_doc
 def follower_rhs(xi, u, dv, rho: float, xp: Any = None):
     """Right-hand side of (3): ``B1(theta) u + B2(theta) d_v``.
 
@@ -109,17 +110,11 @@ def follower_rhs(xi, u, dv, rho: float, xp: Any = None):
 
     Parameters
     ----------
-    xi : (3,) array_like or casadi.SX
-        Follower pose ``xi_f = [x_f, y_f, theta_f]`` (m, m, rad).
-    u : (2,) array_like or casadi.SX
-        Input ``u_f = [v_f, omega_f]`` (m/s, rad/s).
-    dv : float or casadi.SX
-        Disturbance ``d_v`` on the forward speed (m/s), Assumption 1.
-    rho : float
-        Half the wheel base, the offset of the head point (m); 0.0267 m in Sec. VI.
-    xp : module, optional
-        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
-        SX/MX symbols and the result is a CasADi column).
+    %(xi)s
+    %(u)s
+    %(dv)s
+    %(rho)s
+    %(xp)s
 
     Returns
     -------
@@ -136,11 +131,10 @@ def follower_rhs(xi, u, dv, rho: float, xp: Any = None):
     v, w = u[0], u[1]
     dx = (v + dv) * c - rho * w * s
     dy = (v + dv) * s + rho * w * c
-    if xp is np:
-        return np.array([dx, dy, w])
-    return xp.vertcat(dx, dy, w)
+    return _column(xp, dx, dy, w)
 
 
+@fill_doc
 def reference_rhs(xi_r, vr, wr, xp: Any = None):
     """Right-hand side of the reference unicycle (1).
 
@@ -148,13 +142,10 @@ def reference_rhs(xi_r, vr, wr, xp: Any = None):
     ----------
     xi_r : (3,) array_like or casadi.SX
         Reference pose ``xi_r = [x_r, y_r, theta_r]`` (m, m, rad).
-    vr : float or casadi.SX
-        Reference forward speed ``v_r`` (m/s); 0.015 in Sec. VI.
+    %(vr)s
     wr : float or casadi.SX
         Reference turn rate ``omega_r`` (rad/s); 0.04 in Sec. VI.
-    xp : module, optional
-        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
-        SX/MX symbols and the result is a CasADi column).
+    %(xp)s
 
     Returns
     -------
@@ -167,9 +158,7 @@ def reference_rhs(xi_r, vr, wr, xp: Any = None):
     """
     xp = _xp(xp)
     th = xi_r[2]
-    if xp is np:
-        return np.array([vr * np.cos(th), vr * np.sin(th), wr])
-    return xp.vertcat(vr * xp.cos(th), vr * xp.sin(th), wr)
+    return _column(xp, vr * xp.cos(th), vr * xp.sin(th), wr)
 
 
 def reference_pose(t, pose0, vr: float, wr: float) -> np.ndarray:
@@ -210,6 +199,7 @@ def reference_pose(t, pose0, vr: float, wr: float) -> np.ndarray:
     return out
 
 
+@fill_doc
 def rotation(theta, convention: str = "body", xp: Any = None):
     """Rotation ``R(theta_f)`` used in (4), under one of the frame conventions.
 
@@ -219,13 +209,10 @@ def rotation(theta, convention: str = "body", xp: Any = None):
 
     Parameters
     ----------
-    theta : float or casadi.SX
-        Heading ``theta_f`` of the follower (rad).
+    %(theta)s
     convention : {"body", "printed"}, optional
         Which reading of ``R`` (one of :data:`FRAME_CONVENTIONS`); ``"body"`` by default.
-    xp : module, optional
-        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
-        SX/MX symbols and the result is a CasADi column).
+    %(xp)s
 
     Returns
     -------
@@ -244,6 +231,7 @@ def rotation(theta, convention: str = "body", xp: Any = None):
     return xp.vertcat(xp.horzcat(c, sg * s), xp.horzcat(-sg * s, c))
 
 
+@fill_doc
 def tracking_error(xi_f, xi_r, convention: str = "body", xp: Any = None):
     """Tracking error (4)-(5): ``(p_rf, theta_rf)``.
 
@@ -257,9 +245,7 @@ def tracking_error(xi_f, xi_r, convention: str = "body", xp: Any = None):
         Reference pose(s) ``[x_r, y_r, theta_r]``, same shape as ``xi_f``.
     convention : {"body", "printed"}, optional
         Frame convention of :func:`rotation` (ambiguity A); ``"body"`` by default.
-    xp : module, optional
-        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
-        SX/MX symbols and the result is a CasADi column).
+    %(xp)s
 
     Returns
     -------
@@ -290,6 +276,7 @@ def tracking_error(xi_f, xi_r, convention: str = "body", xp: Any = None):
     return xp.mtimes(rotation(xi_f[2], convention, xp), dp), xi_r[2] - xi_f[2]
 
 
+@fill_doc
 def error_rhs_eq6(
     p_rf, theta_rf, u, vr, dv, rho: float, *, disturbance_sign: float = -1.0, xp: Any = None
 ):
@@ -308,18 +295,14 @@ def error_rhs_eq6(
         Heading error ``theta_rf`` of (5) (rad).
     u : (2,) array_like or casadi.SX
         Follower input ``u_f = [v_f, omega_f]`` (m/s, rad/s).
-    vr : float or casadi.SX
-        Reference forward speed ``v_r`` (m/s).
+    %(vr)s
     dv : float or casadi.SX
         Disturbance ``d_v`` (m/s), Assumption 1.
-    rho : float
-        Half the wheel base, the offset of the head point (m); 0.0267 m in Sec. VI.
+    %(rho)s
     disturbance_sign : float, optional
         Sign with which ``d_v`` enters ``x'``: ``-1`` (default, consistent with (4) in the body
         frame) or ``+1``.
-    xp : module, optional
-        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
-        SX/MX symbols and the result is a CasADi column).
+    %(xp)s
 
     Returns
     -------
@@ -335,29 +318,22 @@ def error_rhs_eq6(
     v, w = u[0], u[1]
     dx = w * y - v + vr * xp.cos(theta_rf) + disturbance_sign * dv
     dy = -w * x - rho * w + vr * xp.sin(theta_rf)
-    if xp is np:
-        return np.array([dx, dy])
-    return xp.vertcat(dx, dy)
+    return _column(xp, dx, dy)
 
 
+@fill_doc
 def error_rhs_eq8(p_rf, theta_rf, u, vr, rho: float, xp: Any = None):
     """Nominal error dynamics (8): (6) with ``d_v = 0``.
 
     Parameters
     ----------
-    p_rf : (2,) array_like or casadi.SX
-        Nominal position error ``p~_rf = [x, y]`` (m).
-    theta_rf : float or casadi.SX
-        Nominal heading error ``theta~_rf`` (rad).
+    %(p_rf_nominal)s
+    %(theta_rf_nominal)s
     u : (2,) array_like or casadi.SX
         Nominal input ``u~_f = [v_f, omega_f]`` (m/s, rad/s).
-    vr : float or casadi.SX
-        Reference forward speed ``v_r`` (m/s).
-    rho : float
-        Half the wheel base, the offset of the head point (m); 0.0267 m in Sec. VI.
-    xp : module, optional
-        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
-        SX/MX symbols and the result is a CasADi column).
+    %(vr)s
+    %(rho)s
+    %(xp)s
 
     Returns
     -------

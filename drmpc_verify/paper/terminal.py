@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from drmpc_verify._docstrings import fill_doc
 from drmpc_verify.errors import OptionError
 
 if TYPE_CHECKING:
@@ -128,6 +129,7 @@ def r_value(a: float, vr: float, k1: float, k2: float, varrho: float, reading: s
     return (a - varrho) * (1.0 - lambda_r(a, vr, varrho, reading)) / math.hypot(k1, k2)
 
 
+@fill_doc
 def terminal_control(p_rf, theta_rf, k1: float, k2: float, vr: float, rho: float, xp: Any = None):
     """Terminal controller (13): ``v = k1 x + vr cos th``, ``w = (k2 y + vr sin th) / rho``.
 
@@ -136,19 +138,13 @@ def terminal_control(p_rf, theta_rf, k1: float, k2: float, vr: float, rho: float
 
     Parameters
     ----------
-    p_rf : (2,) array_like or casadi.SX
-        Nominal position error ``p~_rf = [x, y]`` (m).
-    theta_rf : float or casadi.SX
-        Nominal heading error ``theta~_rf`` (rad).
+    %(p_rf_nominal)s
+    %(theta_rf_nominal)s
     k1, k2 : float
         Terminal gains ``k~1``, ``k~2`` (1/s), in the intervals of Lemma 1.
-    vr : float
-        Reference forward speed ``v_r`` (m/s).
-    rho : float
-        Half the wheel base, the offset of the head point (m); 0.0267 m in Sec. VI.
-    xp : module, optional
-        Array module: NumPy when ``None`` (the default) or ``casadi`` (then the arguments may be
-        SX/MX symbols and the result is a CasADi column).
+    %(vr)s
+    %(rho)s
+    %(xp)s
 
     Returns
     -------
