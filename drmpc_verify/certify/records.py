@@ -5,9 +5,10 @@ arb balls to outward-rounded floats used by every condition.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -29,9 +30,18 @@ PREC = 128
 
 
 # --------------------------------------------------------------------------- records
-def _jsonf(x: float | None) -> float | str | None:
-    """A number of a record under the package's one JSON rule (:mod:`drmpc_verify.jsonio`)."""
-    return jsonable_float(x)
+def _jsonv(v: Any) -> Any:
+    """A field of a record under the package's one JSON rule (:mod:`drmpc_verify.jsonio`).
+
+    Numbers (not bools), also inside lists and tuples, through
+    :func:`~drmpc_verify.jsonio.jsonable_float` (non-finite as strings); tuples as lists;
+    the rest unchanged.
+    """
+    if isinstance(v, (list, tuple)):
+        return [_jsonv(x) for x in v]
+    if isinstance(v, (float, int, np.floating)) and not isinstance(v, bool):
+        return jsonable_float(float(v))
+    return v
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -77,26 +87,7 @@ class ConditionCheck:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dictionary of the fields (non-finite numbers as strings)."""
-        return {
-            "id": self.id,
-            "reference": self.reference,
-            "statement": self.statement,
-            "relation": self.relation,
-            "lhs": _jsonf(self.lhs),
-            "rhs": _jsonf(self.rhs),
-            "margin": _jsonf(self.margin),
-            "margin_lower": _jsonf(self.margin_lower),
-            "margin_upper": _jsonf(self.margin_upper),
-            "normalized_margin": _jsonf(self.normalized_margin),
-            "strict": self.strict,
-            "verdict": self.verdict,
-            "source": self.source,
-            "depends_on": list(self.depends_on),
-            "note": self.note,
-            "in_objective": self.in_objective,
-            "method": self.method,
-            "float_tol": _jsonf(self.float_tol),
-        }
+        return {f.name: _jsonv(getattr(self, f.name)) for f in fields(self)}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -110,6 +101,17 @@ class Quantity:
     reference: str
     note: str = ""
 
+    @classmethod
+    def of_ball(cls, name: str, x: Any, reference: str, note: str = "") -> Quantity:
+        """The quantity enclosed by the arb ball ``x``: its midpoint and outward-rounded ends."""
+        lo, mid, hi = _bounds(x)
+        return cls(name=name, value=mid, lower=lo, upper=hi, reference=reference, note=note)
+
+    @classmethod
+    def exact(cls, name: str, x: Any, reference: str, note: str = "") -> Quantity:
+        """A quantity known exactly (a float of the scenario, or a list of them)."""
+        return cls(name=name, value=x, lower=x, upper=x, reference=reference, note=note)
+
     def to_dict(self) -> dict[str, Any]:
         """The quantity as a JSON-safe dictionary.
 
@@ -119,21 +121,7 @@ class Quantity:
             ``value``, ``lower``, ``upper`` (numbers or nested lists; non-finite as strings),
             ``reference`` and ``note``.
         """
-
-        def conv(v: Any) -> Any:
-            if isinstance(v, (list, tuple)):
-                return [conv(x) for x in v]
-            if isinstance(v, (float, int, np.floating)) and not isinstance(v, bool):
-                return _jsonf(float(v))
-            return v
-
-        return {
-            "value": conv(self.value),
-            "lower": conv(self.lower),
-            "upper": conv(self.upper),
-            "reference": self.reference,
-            "note": self.note,
-        }
+        return {f.name: _jsonv(getattr(self, f.name)) for f in fields(self) if f.name != "name"}
 
 
 def verdict_of(lo: float, hi: float, strict: bool) -> str:
@@ -258,33 +246,20 @@ def _make_check(
     _, lv, _ = tb(lhs)
     _, rv, _ = tb(rhs)
     mlo, mv, mhi = tb(margin)
-    if math.isfinite(lv) and math.isfinite(rv) and math.isfinite(mlo):
-        # pessimistic: the lower end of the margin's enclosure, relative to the sides' size
-        scale = max(abs(lv), abs(rv))
-        nm = mlo / scale if scale > 0 else mlo
+    sides_finite = math.isfinite(lv) and math.isfinite(rv)
+    scale = max(abs(lv), abs(rv)) if sides_finite else 0.0
+    method, tol = "rigorous", None
+    if float_tol is not None:  # a float value, not an enclosure
+        method, tol = "float", float(float_tol)
+        mlo, mhi = -math.inf, math.inf
+        nm = mv / scale if scale > 0 else mv
+        verdict = float_verdict(mv, float_tol)
     else:
-        nm = math.nan
-    if float_tol is not None:
-        scale = max(abs(lv), abs(rv)) if math.isfinite(lv) and math.isfinite(rv) else 0.0
-        return ConditionCheck(
-            id=id,
-            reference=reference,
-            statement=statement,
-            relation=relation,
-            lhs=lv,
-            rhs=rv,
-            margin=mv,
-            margin_lower=-math.inf,
-            margin_upper=math.inf,
-            normalized_margin=mv / scale if scale > 0 else mv,
-            strict=strict,
-            verdict=float_verdict(mv, float_tol),
-            source=source,
-            depends_on=tuple(depends_on),
-            note=note,
-            method="float",
-            float_tol=float(float_tol),
+        # pessimistic: the lower end of the margin's enclosure, relative to the sides' size
+        nm = (
+            (mlo / scale if scale > 0 else mlo) if sides_finite and math.isfinite(mlo) else math.nan
         )
+        verdict = verdict_of(mlo, mhi, strict)
     return ConditionCheck(
         id=id,
         reference=reference,
@@ -297,8 +272,60 @@ def _make_check(
         margin_upper=mhi,
         normalized_margin=nm,
         strict=strict,
-        verdict=verdict_of(mlo, mhi, strict),
+        verdict=verdict,
         source=source,
         depends_on=tuple(depends_on),
         note=note,
+        method=method,
+        float_tol=tol,
     )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _Cond:
+    """What one condition says, written once: its id, paper reference, statement, relation,
+    strictness and source (see :class:`ConditionCheck`); :meth:`check` records its margin.
+
+    ``id`` and ``statement`` may hold ``str.format`` fields (``{i}``), filled by :meth:`at`.
+    """
+
+    id: str
+    reference: str
+    statement: str
+    relation: str
+    strict: bool = False
+    source: str = "paper"
+    note: str = ""
+
+    def at(self, **fmt: Any) -> _Cond:
+        """The condition with the format fields of ``id`` and ``statement`` filled in."""
+        return dataclasses.replace(
+            self, id=self.id.format(**fmt), statement=self.statement.format(**fmt)
+        )
+
+    def check(
+        self,
+        lhs: Any,
+        rhs: Any,
+        margin: Any,
+        *,
+        depends_on: Sequence[str] = (),
+        note: str | None = None,
+        float_tol: float | None = None,
+    ) -> ConditionCheck:
+        """The record of this condition at arb (or exact float) ``lhs``, ``rhs``, ``margin``;
+        ``note`` defaults to the condition's own (see :func:`_make_check`)."""
+        return _make_check(
+            id=self.id,
+            reference=self.reference,
+            statement=self.statement,
+            relation=self.relation,
+            lhs=lhs,
+            rhs=rhs,
+            margin=margin,
+            strict=self.strict,
+            source=self.source,
+            depends_on=depends_on,
+            note=self.note if note is None else note,
+            float_tol=float_tol,
+        )

@@ -16,6 +16,7 @@ from drmpc_verify.certify.records import (
     ConditionCheck,
     _ball,
     _bounds,
+    _Cond,
     _flint,
     _make_check,
     verdict_of,
@@ -26,7 +27,14 @@ from drmpc_verify.rigorous.arb import up as _up
 if TYPE_CHECKING:
     from drmpc_verify.scenario import Scenario
 
-__all__ = ["printed_gain_findings"]
+__all__ = [
+    "printed_gain_findings",
+    "lemma1_gain_intervals",
+    "proposition1_dob14",
+    "proposition2_exosystem",
+    "assumption1",
+    "assumption2",
+]
 
 
 def _pbh_margin_arb(W: np.ndarray, C: np.ndarray) -> Any:
@@ -90,28 +98,48 @@ def printed_gain_findings(sc: Scenario) -> list[ConditionCheck]:
     """
     out: list[ConditionCheck] = []
     if sc.robot.printed_b is not None:
-        pb = sc.robot.printed_b
-        digits = _decimals(pb)
-        half = 0.5 * 10.0 ** (-digits)
-        arb = _flint().arb
-        b = arb(sc.robot.a) / arb(sc.robot.rho)
-        dev = abs(b - arb(pb))
-        out.append(
-            _make_check(
-                id="robot.printed_b",
-                reference="(2), Sec. VI",
-                statement=f"the printed b equals a / rho rounded to {digits} decimals",
-                relation="|a/rho - b_printed| <= 0.5e-digits",
-                lhs=dev,
-                rhs=half,
-                margin=half - dev,
-                strict=False,
-                source="paper",
-                note=f"a / rho = {float(b.mid()):.6f}, printed b = {pb!r}; the toolkit uses a / rho",
-            )
-        )
-    if sc.observer.printed_L is None or not sc.observer.poles:  # only DOB (19) places poles
-        return out
+        out.append(_printed_b_check(sc))
+    if sc.observer.printed_L is not None and sc.observer.poles:  # only DOB (19) places poles
+        out.extend(_printed_gain_checks(sc))
+    return out
+
+
+_PRINTED_B = _Cond(
+    id="robot.printed_b",
+    reference="(2), Sec. VI",
+    statement="the printed b equals a / rho rounded to {digits} decimals",
+    relation="|a/rho - b_printed| <= 0.5e-digits",
+)
+_PRINTED_ROUNDING = _Cond(
+    id="observer.printed_gain_rounding",
+    reference="Sec. VI",
+    statement="the printed gain is the placed gain rounded to {digits} decimals",
+    relation="max|L_printed - L_placed| <= 0.5e-digits",
+)
+_PRINTED_POLES = _Cond(
+    id="observer.printed_gain_poles",
+    reference="Sec. VI",
+    statement="the printed gain places the requested poles (to 1e-6 relative)",
+    relation="max |eig(W - L_printed C) - requested| <= tol",
+)
+
+
+def _printed_b_check(sc: Scenario) -> ConditionCheck:
+    """``b = a / rho`` of (2) against the printed ``b`` (Sec. VI), in arb."""
+    pb = sc.robot.printed_b
+    assert pb is not None  # called only when the scenario carries a printed b
+    digits = _decimals(pb)
+    half = 0.5 * 10.0 ** (-digits)
+    arb = _flint().arb
+    b = arb(sc.robot.a) / arb(sc.robot.rho)
+    dev = abs(b - arb(pb))
+    note = f"a / rho = {float(b.mid()):.6f}, printed b = {pb!r}; the toolkit uses a / rho"
+    return _PRINTED_B.at(digits=digits).check(dev, half, half - dev, note=note)
+
+
+def _printed_gain_checks(sc: Scenario) -> list[ConditionCheck]:
+    """The printed gain of DOB (19) (Sec. VI) against the gain placed exactly at the requested
+    poles (Algorithm 1, step 1): rounding (exact, in arb) and its poles (floats)."""
     from fractions import Fraction
 
     from drmpc_verify.paper.observers import exosystem_W, place_gain_exact
@@ -121,48 +149,21 @@ def printed_gain_findings(sc: Scenario) -> list[ConditionCheck]:
     Lq = place_gain_exact(W, C, sc.observer.poles)
     Lc = [float(x) for x in Lq]
     Lp = np.asarray(sc.observer.printed_L)
-    digits = max(_decimals(x) for x in sc.observer.printed_L)
+    digits = max(_decimals(x) for x in Lp)
     arb = _flint().arb
     half = arb(5) / arb(10) ** (digits + 1)  # 0.5e-digits, not its float
     dq = max(abs(Fraction(float(x)) - q) for x, q in zip(Lp, Lq, strict=True))
     dev = arb(dq.numerator) / arb(dq.denominator)  # exact deviation from the exact gain
-    out.append(
-        _make_check(
-            id="observer.printed_gain_rounding",
-            reference="Sec. VI",
-            statement=f"the printed gain is the placed gain rounded to {digits} decimals",
-            relation="max|L_printed - L_placed| <= 0.5e-digits",
-            lhs=dev,
-            rhs=half,
-            margin=half - dev,
-            strict=False,
-            source="paper",
-            note=f"placed gain {[round(float(x), 10) for x in Lc]}",
-        )
-    )
+    note = f"placed gain {[round(float(x), 10) for x in Lc]}"
+    rounding = _PRINTED_ROUNDING.at(digits=digits).check(dev, half, half - dev, note=note)
     ev = np.linalg.eigvals(W - np.outer(Lp, C))
     req = np.asarray(sc.observer.poles)
     dist = _pole_distance(ev, req)
     tol = 1e-6 * max(1.0, float(np.max(np.abs(req))))
-    out.append(
-        _make_check(
-            id="observer.printed_gain_poles",
-            reference="Sec. VI",
-            statement="the printed gain places the requested poles (to 1e-6 relative)",
-            relation="max |eig(W - L_printed C) - requested| <= tol",
-            lhs=dist,
-            rhs=tol,
-            margin=tol - dist,
-            strict=False,
-            source="paper",
-            float_tol=tol,
-            note="eigenvalues "
-            + ", ".join(
-                f"{z.real:.6f}{z.imag:+.6f}j" for z in sorted(ev, key=lambda z: (z.real, z.imag))
-            ),
-        )
-    )
-    return out
+    evs = sorted(ev, key=lambda z: (z.real, z.imag))
+    note = "eigenvalues " + ", ".join(f"{z.real:.6f}{z.imag:+.6f}j" for z in evs)
+    poles = _PRINTED_POLES.check(dist, tol, tol - dist, float_tol=tol, note=note)
+    return [rounding, poles]
 
 
 def _decimals(x: float) -> int:
@@ -191,221 +192,205 @@ def _pole_distance(ev: np.ndarray, req: np.ndarray) -> float:
 
 # --------------------------------------------------------------------------- static conditions
 def _static_conditions(cx: _Ctx) -> list[ConditionCheck]:
-    """Conditions that do not depend on ``varrho`` or ``eps``."""
+    """Conditions that do not depend on ``varrho`` or ``eps``, in the certificate's order."""
+    out = lemma1_gain_intervals(cx)
+    out.append(_eq12_check(cx.sc))
+    if cx.obs.type.applies("theorem1.1"):  # Proposition 1: the scalar error pole -L1
+        out.extend(proposition1_dob14(cx))
+    else:
+        out.extend(proposition2_exosystem(cx))
+    out.append(assumption1(cx))
+    if "assumption2" in cx.obs.type.conditions:
+        out.append(assumption2(cx))
+    out.extend(_consistency_checks(cx.sc))
+    return out
+
+
+_LEMMA1_PQ = _Cond(
+    id="lemma1.pq{i}",
+    reference="Lemma 1",
+    statement="p{i} q{i} < 1/4",
+    relation="lhs < rhs",
+    strict=True,
+)
+_LEMMA1_K = _Cond(
+    id="lemma1.k{i}",
+    reference="Lemma 1",
+    statement="k{i} in ((1 - sqrt(1 - 4 p{i} q{i}))/(2 p{i}), "
+    "(1 + sqrt(1 - 4 p{i} q{i}))/(2 p{i}))",
+    relation="distance to the nearer endpoint > 0",
+    strict=True,
+)
+_LEMMA1_K_EMPTY = _Cond(
+    id="lemma1.k{i}",
+    reference="Lemma 1",
+    statement="k{i} in the open interval of Lemma 1 (empty: p{i} q{i} >= 1/4)",
+    relation="-(p k^2 - k + q) > 0",
+    strict=True,
+    note="the interval is empty",
+)
+
+
+def lemma1_gain_intervals(cx: _Ctx) -> list[ConditionCheck]:
+    """Lemma 1: ``p_i q_i < 1/4`` and ``k_i`` inside the open interval of the roots of
+    ``p k^2 - k + q = 0`` (where it is empty: ``-(p k^2 - k + q) > 0``), for ``i = 1, 2``."""
     arb = _flint().arb
     sc = cx.sc
     out: list[ConditionCheck] = []
-    for i, (p, q, k) in enumerate(
-        zip(sc.weights.P, sc.weights.Q, (sc.terminal.k1, sc.terminal.k2), strict=True), start=1
-    ):
+    gains = (sc.terminal.k1, sc.terminal.k2)
+    for i, (p, q, k) in enumerate(zip(sc.weights.P, sc.weights.Q, gains, strict=True), start=1):
         P_, Q_, k_ = arb(p), arb(q), arb(k)
         pq = P_ * Q_
-        out.append(
-            _make_check(
-                id=f"lemma1.pq{i}",
-                reference="Lemma 1",
-                statement=f"p{i} q{i} < 1/4",
-                relation="lhs < rhs",
-                lhs=pq,
-                rhs=arb(0.25),
-                margin=arb(0.25) - pq,
-                strict=True,
-                source="paper",
-            )
-        )
+        out.append(_LEMMA1_PQ.at(i=i).check(pq, arb(0.25), arb(0.25) - pq))
         disc = 1 - 4 * pq
         if disc > 0:
             sq = disc.sqrt()
             lo = 2 * Q_ / (1 + sq)
             hi = (1 + sq) / (2 * P_)
-            m = (k_ - lo).min(hi - k_)
             near = lo if (k_ - lo) < (hi - k_) else hi
-            out.append(
-                _make_check(
-                    id=f"lemma1.k{i}",
-                    reference="Lemma 1",
-                    statement=f"k{i} in ((1 - sqrt(1 - 4 p{i} q{i}))/(2 p{i}), "
-                    f"(1 + sqrt(1 - 4 p{i} q{i}))/(2 p{i}))",
-                    relation="distance to the nearer endpoint > 0",
-                    lhs=k_,
-                    rhs=near,
-                    margin=m,
-                    strict=True,
-                    source="paper",
-                )
-            )
+            out.append(_LEMMA1_K.at(i=i).check(k_, near, (k_ - lo).min(hi - k_)))
         else:
             val = -(P_ * k_ * k_ - k_ + Q_)
-            out.append(
-                _make_check(
-                    id=f"lemma1.k{i}",
-                    reference="Lemma 1",
-                    statement=f"k{i} in the open interval of Lemma 1 (empty: p{i} q{i} >= 1/4)",
-                    relation="-(p k^2 - k + q) > 0",
-                    lhs=P_ * k_ * k_ + Q_,
-                    rhs=k_,
-                    margin=val,
-                    strict=True,
-                    source="paper",
-                    note="the interval is empty",
-                )
-            )
-    out.append(_eq12_check(sc))
-    # Observer stability (Proposition 1 / 2)
-    if cx.obs.type.applies("theorem1.1"):  # Proposition 1: the scalar error pole -L1
-        L1 = arb(sc.observer.L1)
-        out.append(
-            _make_check(
-                id="observer.hurwitz",
-                reference="Proposition 1, (15), (17)",
-                statement="the error pole -l1 B2 = -L1 of (15) is in the open LHP",
-                relation="-L1 < 0",
-                lhs=-L1,
-                rhs=arb(0),
-                margin=L1,
-                strict=True,
-                source="paper",
-            )
-        )
-        if cx.D is not None:
-            L1 = arb(sc.observer.L1)
-            lhs = cx.D / L1
-            out.append(
-                _make_check(
-                    id="observer.dob14_error_bound",
-                    reference="Theorem 1 proof, (15), Proposition 1",
-                    statement="the proof of Theorem 1 uses ||e_dv|| <= eta for DOB (14); with "
-                    "e_dv(t0) = d_v(t0) (Algorithm 1) and (15) this needs "
-                    "sup|d_v'| / L1 <= eta, i.e. L1 >= sup|d_v'| / eta",
-                    relation="sup|d_v'|/L1 <= eta",
-                    lhs=lhs,
-                    rhs=cx.eta_decl,
-                    margin=cx.eta_decl - lhs,
-                    strict=False,
-                    source="proof",
-                    note=cx.D_note,
-                )
-            )
-    else:
-        re = cx.quantities["observer_eigenvalues"]
-        if math.isfinite(re.lower) and math.isfinite(re.upper):
-            top = _ball(re.lower, re.upper)
-            lhs_e, m_e = top, -top
-        else:  # eigenvalues could not be isolated: no rigorous verdict
-            lhs_e, m_e = arb("nan"), arb("nan")
-        out.append(
-            _make_check(
-                id="observer.hurwitz",
-                reference="Proposition 2, (22)",
-                statement="W - L C is Hurwitz (rigorous eigenvalue enclosure)",
-                relation="max Re eig(W - L C) < 0",
-                lhs=lhs_e,
-                rhs=arb(0),
-                margin=m_e,
-                strict=True,
-                source="paper",
-            )
-        )
-        W, C = cx.obs.W, cx.obs.C
-        assert W is not None and C is not None  # an exosystem design carries W and C
-        pm = _pbh_margin_arb(W, C)
-        out.append(
-            _make_check(
-                id="observer.detectable",
-                reference="Proposition 2, (18)",
-                statement="(C, W) detectable; W has all eigenvalues on the imaginary axis, so this is "
-                "observability: exact test (distinct frequencies, nonzero C pair per block); "
-                "margin: smallest PBH singular value",
-                relation="min sigma_min([lambda I - W; C]) > 0",
-                lhs=pm,
-                rhs=0.0,
-                margin=pm,
-                strict=True,
-                source="paper",
-                note="validated exactly when the scenario was loaded; the margin is enclosed in "
-                f"arb (float estimate {pbh_margin(W, C):.6g})",
-            )
-        )
-    # Assumption 1
-    if cx.S is not None:
-        out.append(
-            _make_check(
-                id="assumption1",
-                reference="Assumption 1, (33)",
-                statement="the disturbance respects the declared bound: sup|d_v| <= eta",
-                relation="sup|d_v| <= eta",
-                lhs=cx.S,
-                rhs=cx.eta_decl,
-                margin=cx.eta_decl - cx.S,
-                strict=False,
-                source="paper",
-                note=cx.S_note,
-            )
-        )
-    else:
-        out.append(
-            _make_check(
-                id="assumption1",
-                reference="Assumption 1",
-                statement="sup|d_v| <= eta (bounded model: holds by declaration)",
-                relation="sup|d_v| <= eta",
-                lhs=cx.eta_decl,
-                rhs=cx.eta_decl,
-                margin=arb(0),
-                strict=False,
-                source="paper",
-                note=cx.S_note,
-            )
-        )
-        out[-1] = dataclasses.replace(out[-1], in_objective=False)
-    # Assumption 2
-    if "assumption2" in cx.obs.type.conditions:
-        if cx.d0norm is not None and cx.Cnorm is not None:
-            rhs = cx.eta_decl / cx.Cnorm
-            out.append(
-                _make_check(
-                    id="assumption2",
-                    reference="Assumption 2, (18)",
-                    statement="the exosystem state is bounded: ||d|| <= eta / ||C||",
-                    relation="||d|| <= eta/||C||",
-                    lhs=cx.d0norm,
-                    rhs=rhs,
-                    margin=rhs - cx.d0norm,
-                    strict=False,
-                    source="paper",
-                )
-            )
-        else:
-            status = _exo_norm_arb(sc)[0]
-            why = (
-                "the disturbance model is not harmonic: its exosystem state is unknown"
-                if sc.disturbance.model == "bounded"
-                else "whether terms at frequencies outside the observer's cancel exactly could "
-                "not be decided in ball arithmetic"
-                if status == "unknown"
-                else "the disturbance is not generated by (18) with the observer's frequencies"
-            )
-            inconcl = sc.disturbance.model == "bounded" or status == "unknown"
-            out.append(
-                ConditionCheck(
-                    id="assumption2",
-                    reference="Assumption 2, (18)",
-                    statement="the exosystem state is bounded: ||d|| <= eta / ||C||",
-                    relation="||d|| <= eta/||C||",
-                    lhs=math.nan,
-                    rhs=float(sc.disturbance.eta),
-                    margin=math.nan,
-                    margin_lower=-math.inf if inconcl else -math.inf,
-                    margin_upper=math.inf if inconcl else -math.inf,
-                    normalized_margin=math.nan,
-                    strict=False,
-                    verdict="inconclusive" if inconcl else "fails",
-                    source="paper",
-                    note=why,
-                )
-            )
-    out.extend(_consistency_checks(sc))
+            out.append(_LEMMA1_K_EMPTY.at(i=i).check(P_ * k_ * k_ + Q_, k_, val))
     return out
+
+
+_DOB14_HURWITZ = _Cond(
+    id="observer.hurwitz",
+    reference="Proposition 1, (15), (17)",
+    statement="the error pole -l1 B2 = -L1 of (15) is in the open LHP",
+    relation="-L1 < 0",
+    strict=True,
+)
+_DOB14_ERROR_BOUND = _Cond(
+    id="observer.dob14_error_bound",
+    reference="Theorem 1 proof, (15), Proposition 1",
+    statement="the proof of Theorem 1 uses ||e_dv|| <= eta for DOB (14); with "
+    "e_dv(t0) = d_v(t0) (Algorithm 1) and (15) this needs "
+    "sup|d_v'| / L1 <= eta, i.e. L1 >= sup|d_v'| / eta",
+    relation="sup|d_v'|/L1 <= eta",
+    source="proof",
+)
+
+
+def proposition1_dob14(cx: _Ctx) -> list[ConditionCheck]:
+    """Proposition 1 for DOB (14): the pole ``-L1`` of (15) is stable, and the bound
+    ``sup|d_v'| / L1 <= eta`` the proof of Theorem 1 uses (when ``sup|d_v'|`` is known)."""
+    arb = _flint().arb
+    L1 = arb(cx.sc.observer.L1)
+    out = [_DOB14_HURWITZ.check(-L1, arb(0), L1)]
+    if cx.D is not None:
+        lhs = cx.D / L1
+        out.append(_DOB14_ERROR_BOUND.check(lhs, cx.eta_decl, cx.eta_decl - lhs, note=cx.D_note))
+    return out
+
+
+_EXO_HURWITZ = _Cond(
+    id="observer.hurwitz",
+    reference="Proposition 2, (22)",
+    statement="W - L C is Hurwitz (rigorous eigenvalue enclosure)",
+    relation="max Re eig(W - L C) < 0",
+    strict=True,
+)
+_EXO_DETECTABLE = _Cond(
+    id="observer.detectable",
+    reference="Proposition 2, (18)",
+    statement="(C, W) detectable; W has all eigenvalues on the imaginary axis, so this is "
+    "observability: exact test (distinct frequencies, nonzero C pair per block); "
+    "margin: smallest PBH singular value",
+    relation="min sigma_min([lambda I - W; C]) > 0",
+    strict=True,
+)
+
+
+def proposition2_exosystem(cx: _Ctx) -> list[ConditionCheck]:
+    """Proposition 2 for DOB (19): ``W - L C`` Hurwitz (22) from the rigorous eigenvalue
+    enclosure, and ``(C, W)`` detectable (18) with the PBH margin enclosed in arb."""
+    arb = _flint().arb
+    re = cx.quantities["observer_eigenvalues"]
+    if math.isfinite(re.lower) and math.isfinite(re.upper):
+        top = _ball(re.lower, re.upper)
+        lhs_e, m_e = top, -top
+    else:  # eigenvalues could not be isolated: no rigorous verdict
+        lhs_e, m_e = arb("nan"), arb("nan")
+    W, C = cx.obs.W, cx.obs.C
+    assert W is not None and C is not None  # an exosystem design carries W and C
+    pm = _pbh_margin_arb(W, C)
+    note = (
+        "validated exactly when the scenario was loaded; the margin is enclosed in "
+        f"arb (float estimate {pbh_margin(W, C):.6g})"
+    )
+    return [
+        _EXO_HURWITZ.check(lhs_e, arb(0), m_e),
+        _EXO_DETECTABLE.check(pm, 0.0, pm, note=note),
+    ]
+
+
+_ASSUMPTION1 = _Cond(
+    id="assumption1",
+    reference="Assumption 1, (33)",
+    statement="the disturbance respects the declared bound: sup|d_v| <= eta",
+    relation="sup|d_v| <= eta",
+)
+_ASSUMPTION1_DECLARED = _Cond(
+    id="assumption1",
+    reference="Assumption 1",
+    statement="sup|d_v| <= eta (bounded model: holds by declaration)",
+    relation="sup|d_v| <= eta",
+)
+
+
+def assumption1(cx: _Ctx) -> ConditionCheck:
+    """Assumption 1, (33): ``sup|d_v| <= eta`` from the enclosure of the disturbance's sup;
+    for a bounded model it holds by declaration (and does not enter the objective)."""
+    if cx.S is not None:
+        return _ASSUMPTION1.check(cx.S, cx.eta_decl, cx.eta_decl - cx.S, note=cx.S_note)
+    c = _ASSUMPTION1_DECLARED.check(cx.eta_decl, cx.eta_decl, 0, note=cx.S_note)
+    return dataclasses.replace(c, in_objective=False)
+
+
+_ASSUMPTION2 = _Cond(
+    id="assumption2",
+    reference="Assumption 2, (18)",
+    statement="the exosystem state is bounded: ||d|| <= eta / ||C||",
+    relation="||d|| <= eta/||C||",
+)
+
+
+def assumption2(cx: _Ctx) -> ConditionCheck:
+    """Assumption 2, (18): the exosystem state ``d`` generating the disturbance satisfies
+    ``||d|| <= eta / ||C||``; ``inconclusive`` (or ``fails``) when no such state is known."""
+    sc = cx.sc
+    if cx.d0norm is not None and cx.Cnorm is not None:
+        rhs = cx.eta_decl / cx.Cnorm
+        return _ASSUMPTION2.check(cx.d0norm, rhs, rhs - cx.d0norm)
+    status = _exo_norm_arb(sc)[0]
+    why = (
+        "the disturbance model is not harmonic: its exosystem state is unknown"
+        if sc.disturbance.model == "bounded"
+        else "whether terms at frequencies outside the observer's cancel exactly could "
+        "not be decided in ball arithmetic"
+        if status == "unknown"
+        else "the disturbance is not generated by (18) with the observer's frequencies"
+    )
+    inconcl = sc.disturbance.model == "bounded" or status == "unknown"
+    c = _ASSUMPTION2
+    return ConditionCheck(
+        id=c.id,
+        reference=c.reference,
+        statement=c.statement,
+        relation=c.relation,
+        lhs=math.nan,
+        rhs=float(sc.disturbance.eta),
+        margin=math.nan,
+        margin_lower=-math.inf,
+        margin_upper=math.inf if inconcl else -math.inf,
+        normalized_margin=math.nan,
+        strict=False,
+        verdict="inconclusive" if inconcl else "fails",
+        source="paper",
+        note=why,
+    )
 
 
 # --------------------------------------------------------------------------- (12), rigorous

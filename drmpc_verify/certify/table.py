@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from drmpc_verify.certify.records import ConditionCheck, _flint, _make_check
+from drmpc_verify.certify.records import ConditionCheck, _Cond, _flint
 
 if TYPE_CHECKING:
     from drmpc_verify.certify.context import _Ctx  # the context imports the ops from here
@@ -154,17 +154,67 @@ class FloatCtx:
 
 
 # --------------------------------------------------------------------------- varrho/eps conditions
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _Spec(_Cond):
+    """A condition of the table: its text (:class:`~drmpc_verify.certify.records._Cond`),
+    whether it depends on ``eps``, and its formula ``fn(cx, varrho, eps) -> (lhs, rhs, margin)``."""
+
+    uses_eps: bool = False
+    fn: Callable[[Any, Any, Any], tuple[Any, Any, Any]]
+
+
+_Text = str | Callable[[Any], str]
+
+
 @dataclass(frozen=True, slots=True)
-class _Spec:
-    id: str
-    reference: str
-    statement: str
-    relation: str
-    strict: bool
-    source: str
-    uses_eps: bool
-    fn: Callable[[_Ctx, Any, Any], tuple[Any, Any, Any]]
-    note: str = ""
+class _Entry:
+    """A row of the table: the spec, its text where it depends on the context, and when the
+    condition applies (``None``: always)."""
+
+    spec: _Spec
+    statement: _Text
+    note: _Text
+    when: Callable[[Any], bool] | None
+
+
+#: The table, in the order of the certificate's conditions (filled by :func:`_condition`).
+_TABLE: list[_Entry] = []
+
+
+def _condition(
+    id: str,
+    reference: str,
+    statement: _Text,
+    relation: str,
+    *,
+    strict: bool = False,
+    source: str = "paper",
+    uses_eps: bool = False,
+    note: _Text = "",
+    when: Callable[[Any], bool] | None = None,
+) -> Callable[[Callable[..., tuple[Any, Any, Any]]], Callable[..., tuple[Any, Any, Any]]]:
+    """Register the decorated formula as the condition ``id`` (``statement`` and ``note`` may
+    be functions of the context, ``when`` a predicate on it)."""
+
+    def register(fn: Callable[..., tuple[Any, Any, Any]]) -> Callable[..., tuple[Any, Any, Any]]:
+        spec = _Spec(
+            id=id,
+            reference=reference,
+            statement=_text(statement, None),
+            relation=relation,
+            strict=strict,
+            source=source,
+            uses_eps=uses_eps,
+            fn=fn,
+        )
+        _TABLE.append(_Entry(spec, statement, note, when))
+        return fn
+
+    return register
+
+
+def _text(t: _Text, cx: Any) -> str:
+    return t if isinstance(t, str) else ("" if cx is None else t(cx))
 
 
 def _lam_r(cx: _Ctx, rho_: Any):
@@ -176,12 +226,40 @@ def _r(cx: _Ctx, rho_: Any):
     return (cx.a - rho_) * (1 - _lam_r(cx, rho_)) / cx.K
 
 
+def _literal(cx: Any) -> bool:
+    return cx.reading.lambda_r == "literal"
+
+
+@_condition(
+    "lemma1.vr",
+    "Lemma 1",
+    lambda cx: (
+        "|vr| < a lambda_f / sqrt(2), lambda_f = 1"
+        + (" (a as printed)" if _literal(cx) else " with a - varrho (tightened)")
+    ),
+    "|vr| < a_eff/sqrt(2)",
+    strict=True,
+)
 def _spec_vr(cx, v, e):
     a_eff = cx.a if cx.reading.lambda_r == "literal" else cx.a - v
     rhs = a_eff / cx.ops.sqrt(2)
     return cx.vr, rhs, rhs - cx.vr
 
 
+@_condition(
+    "lemma1.eq11",
+    "Lemma 1, (11), (26), (31)",
+    "the terminal controller (13) keeps its inputs in the tightened set (26) on Omega_r, "
+    "as the candidate (31) needs: sup_{||p|| <= r} index = (||k|| r + sqrt(2)|vr| + "
+    "varrho)/a <= 1 (closed form, simplified exactly)",
+    "sup index <= 1",
+    source="proof",
+    note=lambda cx: (
+        "under the literal reading the sup exceeds 1 by varrho sqrt(2)|vr|/a^2 for every varrho > 0"
+        if _literal(cx)
+        else ""
+    ),
+)
 def _spec_eq11(cx, v, e):
     # sup over the closed ball Omega_r of the tightened-set index of (13):
     # (||k|| r + sqrt(2)|vr| + varrho)/a, which simplifies exactly to
@@ -194,6 +272,14 @@ def _spec_eq11(cx, v, e):
     return lhs, one, 1 - lhs
 
 
+@_condition(
+    "lemma2.lipschitz",
+    "Lemma 2, (34)",
+    "the Lipschitz constant L_f = a used in (34) holds for inputs in the tightened set "
+    "(26): sup sqrt(v^2 + rho^2 w^2) <= a",
+    "sup ||dB1u/dtheta|| <= a",
+    source="proof",
+)
 def _spec_lip(cx, v, e):
     # sup over the tightened input set of ||d/dtheta (B1 u)|| = sqrt(v^2 + rho^2 w^2):
     # symmetric: a - varrho ; shift: a + varrho (at w = 0, v = -a - varrho).
@@ -201,53 +287,53 @@ def _spec_lip(cx, v, e):
     return lhs, cx.a, cx.a - lhs
 
 
+@_condition(
+    "eps_lt_r",
+    "Problem 1, (28)",
+    "eps < r = (a - varrho)(1 - lambda_r)/||k||",
+    "eps < r",
+    strict=True,
+    uses_eps=True,
+)
 def _spec_eps_lt_r(cx, v, e):
     r = _r(cx, v)
     return e, r, r - e
 
 
+@_condition(
+    "lemma3.1",
+    "Lemma 3 (1), (35)-(36)",
+    "varrho <= e^{-aT} (r - eps) / delta",
+    "varrho <= rhs",
+    uses_eps=True,
+)
 def _spec_l31(cx, v, e):
     r = _r(cx, v)
     rhs = cx.ops.exp(-(cx.a * cx.T)) * (r - e) / cx.delta
     return v, rhs, rhs - v
 
 
+@_condition(
+    "lemma3.2", "Lemma 3 (2), (37)-(40)", "eps >= r (T - delta) / T", "eps >= rhs", uses_eps=True
+)
 def _spec_l32(cx, v, e):
     r = _r(cx, v)
     rhs = r * (cx.T - cx.delta) / cx.T
     return e, rhs, e - rhs
 
 
+@_condition(
+    "lemma4",
+    "Lemma 4, (41)",
+    "k delta >= ln(r / eps), k = min(k1, k2)",
+    "ln(r/eps) <= k delta",
+    uses_eps=True,
+)
 def _spec_l4(cx, v, e):
     r = _r(cx, v)
     rhs = cx.kmin * cx.delta
     lhs = cx.ops.log_pos(r / e)  # NaN (no verdict) unless r / eps > 0
     return lhs, rhs, rhs - lhs
-
-
-def _spec_thm11(cx, v, e):
-    return cx.eta_used, v, v - cx.eta_used
-
-
-def _spec_thm12(cx, v, e):
-    lhs = cx.eta_used * cx.peak
-    return lhs, v, v - lhs
-
-
-def _spec_edv(cx, v, e):
-    return cx.edv_sup, v, v - cx.edv_sup
-
-
-def _spec_remark2(cx, v, e):
-    if cx.reading.tightening == "shift":
-        # {u* - [dhat, 0] : u* in U - [varrho, 0]} = U - [varrho + dhat, 0] is inside U only if
-        # dhat = -varrho; at t0, dhat(t0) = 0 (Algorithm 1), so the guarantee fails for varrho > 0.
-        return v, cx.ops.c(0), -v
-    # symmetric: |v* - dhat|/a + |w|/b <= 1 - (varrho - |dhat|)/a, so |dhat| <= varrho suffices.
-    # sup|dhat| is only known to lie in [0, ub]: lhs reports ub, the margin enclosure is
-    # [varrho - ub, varrho] (holds if varrho >= ub, inconclusive otherwise).
-    ub = cx.dhat_sup
-    return ub, v, v - cx.ops.hull0(ub)
 
 
 def _held_offset(cx, v):
@@ -261,6 +347,22 @@ def _held_offset(cx, v):
     return cx.delta * cx.D / 2
 
 
+def _held(cx: Any) -> bool:
+    return cx.reading.compensation == "held"
+
+
+@_condition(
+    "lemma3.1_held",
+    "Lemma 3 (1), (34)-(36) under held compensation (30)",
+    "repaired Lemma 3 (1): the held mismatch int |d_v - dhat_v(t_k)| <= delta varrho "
+    "+ delta^2 sup|d_v'|/2 replaces varrho delta in (35): varrho + delta sup|d_v'|/2 "
+    "<= e^{-aT} (r - eps) / delta",
+    "varrho + delta D/2 <= rhs",
+    source="repaired",
+    uses_eps=True,
+    note="docs/derivations/held-compensation.md, steps 1-5",
+    when=_held,
+)
 def _spec_l31_held(cx, v, e):
     # (34)-(36) with the held mismatch I_held <= delta (varrho + delta D/2) in place of
     # varrho delta: e^{aT} I_held <= r - eps  <=>  varrho + delta D/2 <= e^{-aT}(r - eps)/delta
@@ -273,6 +375,17 @@ def _spec_l31_held(cx, v, e):
     return lhs, rhs, rhs - lhs
 
 
+@_condition(
+    "lemma3.2_held",
+    "Lemma 3 (2), (37)-(40) under held compensation (30)",
+    "repaired (37)-(40): the tail of the candidate keeps (27) when e^{aT} (delta "
+    "varrho + delta^2 sup|d_v'|/2) <= r delta/(T - delta), i.e. varrho + delta "
+    "sup|d_v'|/2 <= e^{-aT} r/(T - delta)",
+    "varrho + delta D/2 <= rhs",
+    source="repaired",
+    note="docs/derivations/held-compensation.md, steps 6-8",
+    when=_held,
+)
 def _spec_l32_held(cx, v, e):
     # (37)-(40) with the held mismatch: the tail deviation e^{aT} I_held must fit in
     # r T/(s - delta) - r T/s >= r delta/(T - delta) (s = tau - t_k in (delta, T]):
@@ -288,195 +401,92 @@ def _spec_l32_held(cx, v, e):
     return lhs, rhs, rhs - lhs
 
 
+def _dob14(cx: Any) -> bool:
+    return "theorem1.1" in cx.obs.type.conditions
+
+
+@_condition(
+    "theorem1.1",
+    "Theorem 1 (1)",
+    lambda cx: "eta <= varrho (eta: " + cx.eta_used_source + ")",
+    "eta <= varrho",
+    when=_dob14,  # DOB (14): eta <= varrho
+)
+def _spec_thm11(cx, v, e):
+    return cx.eta_used, v, v - cx.eta_used
+
+
+@_condition(
+    "theorem1.2",
+    "Theorem 1 (2)",
+    lambda cx: "eta <= varrho / sup_t ||e^{(W-LC)t}|| (eta: " + cx.eta_used_source + ")",
+    "eta * peak <= varrho",
+    when=lambda cx: not _dob14(cx) and cx.peak is not None,
+)
+def _spec_thm12(cx, v, e):
+    lhs = cx.eta_used * cx.peak
+    return lhs, v, v - lhs
+
+
+@_condition(
+    "observer.error_within_varrho",
+    "Lemma 3 (1), (15), (22), (32)",
+    lambda cx: (
+        "the hypothesis of Lemma 3: sup_t |e_dv(t)| <= varrho, with sup_t |e_dv| "
+        "bounded by " + cx.edv_note
+    ),
+    "sup|e_dv| <= varrho",
+    source="proof",
+    when=lambda cx: cx.edv_sup is not None,
+)
+def _spec_edv(cx, v, e):
+    return cx.edv_sup, v, v - cx.edv_sup
+
+
+def _shift(cx: Any) -> bool:
+    return cx.reading.tightening == "shift"
+
+
+@_condition(
+    "remark2",
+    "Remark 2, (26), (30)",
+    lambda cx: (
+        "the applied input u* - [dhat_v, 0] is in U for every u* in the tightened set: "
+        + (
+            "needs dhat_v = -varrho (shift reading)"
+            if _shift(cx)
+            else "sufficient: sup|dhat_v| <= varrho"
+        )
+    ),
+    "sup|dhat_v| <= varrho",
+    source="claim",
+    when=lambda cx: cx.dhat_sup is not None or _shift(cx),
+)
+def _spec_remark2(cx, v, e):
+    if cx.reading.tightening == "shift":
+        # {u* - [dhat, 0] : u* in U - [varrho, 0]} = U - [varrho + dhat, 0] is inside U only if
+        # dhat = -varrho; at t0, dhat(t0) = 0 (Algorithm 1), so the guarantee fails for varrho > 0.
+        return v, cx.ops.c(0), -v
+    # symmetric: |v* - dhat|/a + |w|/b <= 1 - (varrho - |dhat|)/a, so |dhat| <= varrho suffices.
+    # sup|dhat| is only known to lie in [0, ub]: lhs reports ub, the margin enclosure is
+    # [varrho - ub, varrho] (holds if varrho >= ub, inconclusive otherwise).
+    ub = cx.dhat_sup
+    return ub, v, v - cx.ops.hull0(ub)
+
+
 #: id -> (formula, strict): the one definition of each varrho/eps-dependent condition.
 FORMULAS: dict[str, tuple[Callable[[Any, Any, Any], tuple[Any, Any, Any]], bool]] = {
-    "lemma1.vr": (_spec_vr, True),
-    "lemma1.eq11": (_spec_eq11, False),
-    "lemma2.lipschitz": (_spec_lip, False),
-    "eps_lt_r": (_spec_eps_lt_r, True),
-    "lemma3.1": (_spec_l31, False),
-    "lemma3.1_held": (_spec_l31_held, False),
-    "lemma3.2": (_spec_l32, False),
-    "lemma3.2_held": (_spec_l32_held, False),
-    "lemma4": (_spec_l4, False),
-    "theorem1.1": (_spec_thm11, False),
-    "theorem1.2": (_spec_thm12, False),
-    "observer.error_within_varrho": (_spec_edv, False),
-    "remark2": (_spec_remark2, False),
+    e.spec.id: (e.spec.fn, e.spec.strict) for e in _TABLE
 }
 
 
 def _specs(cx: _Ctx) -> list[_Spec]:
-    rd = cx.reading
-    specs = [
-        _Spec(
-            "lemma1.vr",
-            "Lemma 1",
-            "|vr| < a lambda_f / sqrt(2), lambda_f = 1"
-            + (" (a as printed)" if rd.lambda_r == "literal" else " with a - varrho (tightened)"),
-            "|vr| < a_eff/sqrt(2)",
-            True,
-            "paper",
-            False,
-            _spec_vr,
-        ),
-        _Spec(
-            "lemma1.eq11",
-            "Lemma 1, (11), (26), (31)",
-            "the terminal controller (13) keeps its inputs in the tightened set (26) on Omega_r, "
-            "as the candidate (31) needs: sup_{||p|| <= r} index = (||k|| r + sqrt(2)|vr| + "
-            "varrho)/a <= 1 (closed form, simplified exactly)",
-            "sup index <= 1",
-            False,
-            "proof",
-            False,
-            _spec_eq11,
-            "under the literal reading the sup exceeds 1 by varrho sqrt(2)|vr|/a^2 for every "
-            "varrho > 0"
-            if rd.lambda_r == "literal"
-            else "",
-        ),
-        _Spec(
-            "lemma2.lipschitz",
-            "Lemma 2, (34)",
-            "the Lipschitz constant L_f = a used in (34) holds for inputs in the tightened set "
-            "(26): sup sqrt(v^2 + rho^2 w^2) <= a",
-            "sup ||dB1u/dtheta|| <= a",
-            False,
-            "proof",
-            False,
-            _spec_lip,
-        ),
-        _Spec(
-            "eps_lt_r",
-            "Problem 1, (28)",
-            "eps < r = (a - varrho)(1 - lambda_r)/||k||",
-            "eps < r",
-            True,
-            "paper",
-            True,
-            _spec_eps_lt_r,
-        ),
-        _Spec(
-            "lemma3.1",
-            "Lemma 3 (1), (35)-(36)",
-            "varrho <= e^{-aT} (r - eps) / delta",
-            "varrho <= rhs",
-            False,
-            "paper",
-            True,
-            _spec_l31,
-        ),
-        _Spec(
-            "lemma3.2",
-            "Lemma 3 (2), (37)-(40)",
-            "eps >= r (T - delta) / T",
-            "eps >= rhs",
-            False,
-            "paper",
-            True,
-            _spec_l32,
-        ),
-        _Spec(
-            "lemma4",
-            "Lemma 4, (41)",
-            "k delta >= ln(r / eps), k = min(k1, k2)",
-            "ln(r/eps) <= k delta",
-            False,
-            "paper",
-            True,
-            _spec_l4,
-        ),
+    """The conditions of the table that apply to the context, their texts filled in."""
+    return [
+        dataclasses.replace(e.spec, statement=_text(e.statement, cx), note=_text(e.note, cx))
+        for e in _TABLE
+        if e.when is None or e.when(cx)
     ]
-    if rd.compensation == "held":
-        specs += [
-            _Spec(
-                "lemma3.1_held",
-                "Lemma 3 (1), (34)-(36) under held compensation (30)",
-                "repaired Lemma 3 (1): the held mismatch int |d_v - dhat_v(t_k)| <= delta varrho "
-                "+ delta^2 sup|d_v'|/2 replaces varrho delta in (35): varrho + delta sup|d_v'|/2 "
-                "<= e^{-aT} (r - eps) / delta",
-                "varrho + delta D/2 <= rhs",
-                False,
-                "repaired",
-                True,
-                _spec_l31_held,
-                "docs/derivations/held-compensation.md, steps 1-5",
-            ),
-            _Spec(
-                "lemma3.2_held",
-                "Lemma 3 (2), (37)-(40) under held compensation (30)",
-                "repaired (37)-(40): the tail of the candidate keeps (27) when e^{aT} (delta "
-                "varrho + delta^2 sup|d_v'|/2) <= r delta/(T - delta), i.e. varrho + delta "
-                "sup|d_v'|/2 <= e^{-aT} r/(T - delta)",
-                "varrho + delta D/2 <= rhs",
-                False,
-                "repaired",
-                False,
-                _spec_l32_held,
-                "docs/derivations/held-compensation.md, steps 6-8",
-            ),
-        ]
-    if "theorem1.1" in cx.obs.type.conditions:  # DOB (14): eta <= varrho
-        specs.append(
-            _Spec(
-                "theorem1.1",
-                "Theorem 1 (1)",
-                "eta <= varrho (eta: " + cx.eta_used_source + ")",
-                "eta <= varrho",
-                False,
-                "paper",
-                False,
-                _spec_thm11,
-            )
-        )
-    elif cx.peak is not None:
-        specs.append(
-            _Spec(
-                "theorem1.2",
-                "Theorem 1 (2)",
-                "eta <= varrho / sup_t ||e^{(W-LC)t}|| (eta: " + cx.eta_used_source + ")",
-                "eta * peak <= varrho",
-                False,
-                "paper",
-                False,
-                _spec_thm12,
-            )
-        )
-    if cx.edv_sup is not None:
-        specs.append(
-            _Spec(
-                "observer.error_within_varrho",
-                "Lemma 3 (1), (15), (22), (32)",
-                "the hypothesis of Lemma 3: sup_t |e_dv(t)| <= varrho, with sup_t |e_dv| "
-                "bounded by " + cx.edv_note,
-                "sup|e_dv| <= varrho",
-                False,
-                "proof",
-                False,
-                _spec_edv,
-            )
-        )
-    if cx.dhat_sup is not None or rd.tightening == "shift":
-        specs.append(
-            _Spec(
-                "remark2",
-                "Remark 2, (26), (30)",
-                "the applied input u* - [dhat_v, 0] is in U for every u* in the tightened "
-                "set: "
-                + (
-                    "needs dhat_v = -varrho (shift reading)"
-                    if rd.tightening == "shift"
-                    else "sufficient: sup|dhat_v| <= varrho"
-                ),
-                "sup|dhat_v| <= varrho",
-                False,
-                "claim",
-                False,
-                _spec_remark2,
-            )
-        )
-    return specs
 
 
 def float_margins(fcx: FloatCtx, ids: Any, v: float, e: float) -> dict[str, tuple[float, bool]]:
@@ -528,19 +538,7 @@ def _in_objective(cx: _Ctx, s: _Spec) -> bool:
 def _eval_spec(cx: _Ctx, s: _Spec, v: Any, e: Any) -> ConditionCheck:
     lhs, rhs, m = s.fn(cx, v, e)
     dep = ("varrho", "eps") if s.uses_eps else ("varrho",)
-    c = _make_check(
-        id=s.id,
-        reference=s.reference,
-        statement=s.statement,
-        relation=s.relation,
-        lhs=lhs,
-        rhs=rhs,
-        margin=m,
-        strict=s.strict,
-        source=s.source,
-        depends_on=dep,
-        note=s.note,
-    )
+    c = s.check(lhs, rhs, m, depends_on=dep)
     if not _in_objective(cx, s):
         c = dataclasses.replace(c, in_objective=False)
     return c
