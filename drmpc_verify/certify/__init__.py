@@ -6,32 +6,10 @@ constants of Problem 1 at the design values or the certificate's witness (``cons
 (``certificate``: ``certify``).
 """
 
-from drmpc_verify.certify.certificate import (
-    SCHEMA_VERSION,
-    Certificate,
-    certify,
-)
-from drmpc_verify.certify.conditions import (
-    VERDICTS,
-    Analysis,
-    ConditionCheck,
-    Quantity,
-    analyse,
-    verdict_of,
-    worst_verdict,
-)
-from drmpc_verify.certify.constants import problem1_constants
+from drmpc_verify.certify import certificate, conditions, constants
+from drmpc_verify.certify.certificate import *  # noqa: F403
+from drmpc_verify.certify.conditions import *  # noqa: F403
+from drmpc_verify.certify.constants import *  # noqa: F403
 
-__all__ = [
-    "SCHEMA_VERSION",
-    "Certificate",
-    "certify",
-    "VERDICTS",
-    "ConditionCheck",
-    "Quantity",
-    "Analysis",
-    "analyse",
-    "verdict_of",
-    "worst_verdict",
-    "problem1_constants",
-]
+# the public names of each module, decided by its own ``__all__``
+__all__ = [*certificate.__all__, *conditions.__all__, *constants.__all__]

@@ -70,7 +70,6 @@ __all__ = [
     "analyse",
     "verdict_of",
     "worst_verdict",
-    "printed_gain_findings",
 ]
 
 

@@ -57,271 +57,265 @@ class _Ctx:
 
 
 def _build_ctx(sc: Scenario, reading: Reading) -> _Ctx:
-    fl = _flint()
-    arb = fl.arb
-    a = arb(sc.robot.a)
-    rho = arb(sc.robot.rho)
-    vr = arb(abs(sc.reference.vr))
-    T = arb(sc.horizon.T)
-    delta = arb(sc.horizon.delta)
+    """The context of one analysis: the scenario's numbers as balls, then the data of
+    Assumption 1 (33), the ``eta`` of Theorem 1, Lemma 1's intervals and the observer's error
+    bounds ((15) for DOB (14); (22), (32) for DOB (19)), with their quantities."""
+    from drmpc_verify.certify.table import ARB_OPS
+
+    arb = _flint().arb
     k1, k2 = arb(sc.terminal.k1), arb(sc.terminal.k2)
-    K = (k1 * k1 + k2 * k2).sqrt()
-    kmin = arb(sc.terminal.k_min)
     eta_decl = arb(sc.disturbance.eta)
-    dist = sc.disturbance
     obs = design_observer(sc.observer)
     quantities: dict[str, Quantity] = {}
+    dist = assumption1_data(sc, quantities)
+    dv0 = dist.pop("dv0")
+    eta_used, eta_used_source = theorem1_eta(sc, dist["S"], eta_decl, quantities)
+    lemma1_intervals(sc, quantities)
+    if obs.type.applies("theorem1.1"):  # DOB (14): the error of (15) is scalar, its pole -L1
+        errors = proposition1_error_bounds(sc, dist["S"], dist["D"], dv0, eta_decl, quantities)
+    else:
+        errors = proposition2_error_bounds(sc, obs, dist["S"], quantities)
+    return _Ctx(
+        ops=ARB_OPS,
+        sc=sc,
+        reading=reading,
+        obs=obs,
+        a=arb(sc.robot.a),
+        rho=arb(sc.robot.rho),
+        vr=arb(abs(sc.reference.vr)),
+        T=arb(sc.horizon.T),
+        delta=arb(sc.horizon.delta),
+        K=(k1 * k1 + k2 * k2).sqrt(),
+        kmin=arb(sc.terminal.k_min),
+        eta_decl=eta_decl,
+        eta_used=eta_used,
+        eta_used_source=eta_used_source,
+        quantities=quantities,
+        **dist,
+        **errors,
+    )
 
-    # --- Assumption 1 data: sup|d_v| and sup|d_v'|
-    S = D = None
-    S_note = D_note = ""
-    dv0 = None
+
+def assumption1_data(sc: Scenario, quantities: dict[str, Quantity]) -> dict[str, Any]:
+    """Assumption 1 data, (33): enclosures of ``sup|d_v|`` (``S``) and ``sup|d_v'|`` (``D``)
+    with notes, and ``|d_v(t0)|`` (``dv0``) where known; records their quantities.
+
+    Harmonic model: :func:`~drmpc_verify.rigorous.harmonic.harmonic_sup` on the scenario's
+    floats as exact (cos terms as cos, no pi/2 added in floats); constant: exact; bounded:
+    only the declared ``eta`` and rate bound.
+    """
+    arb = _flint().arb
+    dist = sc.disturbance
     if dist.model == "harmonic":
         from drmpc_verify.rigorous.harmonic import harmonic_sup, phasor
 
-        # the scenario's floats as exact, cos terms as cos (no pi/2 added in floats)
         terms = [(t.amplitude, t.frequency, t.phase, t.function) for t in dist.terms]
         es = harmonic_sup(terms, derivative=0)
         ed = harmonic_sup(terms, derivative=1)
-        S = _ball(es.lower, es.upper)
-        D = _ball(ed.lower, ed.upper)
         S_note = f"sup over t >= 0 of the harmonic model ({es.method})"
         D_note = f"sup over t >= 0 of the derivative ({ed.method})"
-        quantities["disturbance_sup"] = Quantity(
-            name="disturbance_sup",
-            value=0.5 * (es.lower + es.upper),
-            lower=es.lower,
-            upper=es.upper,
-            reference="Assumption 1, (33)",
-            note=S_note + (f"; attained at t = {es.t_at!r}" if es.t_at is not None else ""),
-        )
-        quantities["disturbance_rate_sup"] = Quantity(
-            name="disturbance_rate_sup",
-            value=0.5 * (ed.lower + ed.upper),
-            lower=ed.lower,
-            upper=ed.upper,
-            reference="Proposition 1, (15)",
-            note=D_note,
-        )
+        at = f"; attained at t = {es.t_at!r}" if es.t_at is not None else ""
+        for name, enc, ref, note in (
+            ("disturbance_sup", es, "Assumption 1, (33)", S_note + at),
+            ("disturbance_rate_sup", ed, "Proposition 1, (15)", D_note),
+        ):
+            mid = 0.5 * (enc.lower + enc.upper)
+            quantities[name] = Quantity(
+                name=name, value=mid, lower=enc.lower, upper=enc.upper, reference=ref, note=note
+            )
         # |d_v(t0)|, t0 = 0: sum A fn(phi) in arb (= sum of the Y parts of the phasors)
         acc = arb(0)
         for amp, _c, phi, fn in terms:
             acc += phasor(amp, phi, fn)[1]
-        dv0 = abs(acc)
-    elif dist.model == "constant":
+        S, D = _ball(es.lower, es.upper), _ball(ed.lower, ed.upper)
+        return {"S": S, "S_note": S_note, "D": D, "D_note": D_note, "dv0": abs(acc)}
+    if dist.model == "constant":
         assert dist.value is not None  # parse sets the value of a constant disturbance
         S = abs(arb(dist.value))
-        D = arb(0)
+        quantities["disturbance_sup"] = Quantity.exact(
+            "disturbance_sup", abs(dist.value), "Assumption 1"
+        )
+        quantities["disturbance_rate_sup"] = Quantity.exact("disturbance_rate_sup", 0.0, "(15)")
         S_note, D_note = "constant disturbance", "constant disturbance: d_v' = 0"
-        dv0 = S
-        quantities["disturbance_sup"] = Quantity(
-            name="disturbance_sup",
-            value=abs(dist.value),
-            lower=abs(dist.value),
-            upper=abs(dist.value),
-            reference="Assumption 1",
-        )
-        quantities["disturbance_rate_sup"] = Quantity(
-            name="disturbance_rate_sup", value=0.0, lower=0.0, upper=0.0, reference="(15)"
-        )
-    else:  # bounded: only eta and the rate bound are known
-        S = None
-        D = arb(dist.rate_bound)
-        S_note = "bounded model: only the declared eta is known"
-        D_note = "declared rate bound"
-        quantities["disturbance_sup"] = Quantity(
-            name="disturbance_sup",
-            value=None,
-            lower=None,
-            upper=dist.eta,
-            reference="Assumption 1",
-            note="bounded model: declared bound only",
-        )
-        quantities["disturbance_rate_sup"] = Quantity(
-            name="disturbance_rate_sup",
-            value=dist.rate_bound,
-            lower=None,
-            upper=dist.rate_bound,
-            reference="(15)",
-            note="declared rate bound",
-        )
+        return {"S": S, "S_note": S_note, "D": arb(0), "D_note": D_note, "dv0": S}
+    # bounded: only eta and the rate bound are known
+    quantities["disturbance_sup"] = Quantity(
+        name="disturbance_sup",
+        value=None,
+        lower=None,
+        upper=dist.eta,
+        reference="Assumption 1",
+        note="bounded model: declared bound only",
+    )
+    rate = dist.rate_bound
+    quantities["disturbance_rate_sup"] = Quantity(
+        name="disturbance_rate_sup",
+        value=rate,
+        lower=None,
+        upper=rate,
+        reference="(15)",
+        note="declared rate bound",
+    )
+    S_note = "bounded model: only the declared eta is known"
+    return {
+        "S": None,
+        "S_note": S_note,
+        "D": arb(rate),
+        "D_note": "declared rate bound",
+        "dv0": None,
+    }
 
-    # eta used in Theorem 1: the declared one, or the true sup where it is known and larger.
+
+def theorem1_eta(
+    sc: Scenario, S: Any | None, eta_decl: Any, quantities: dict[str, Quantity]
+) -> tuple[Any, str]:
+    """The ``eta`` Theorem 1 is evaluated with: the declared one, or the true ``sup|d_v|``
+    where it is known and larger (Assumption 1 then fails); records both quantities."""
     if S is not None and not (S <= eta_decl):
         eta_used = S.max(eta_decl) if hasattr(S, "max") else S
-        eta_used_source = "true sup|d_v| (exceeds the declared eta)"
+        source = "true sup|d_v| (exceeds the declared eta)"
     else:
-        eta_used = eta_decl
-        eta_used_source = "declared eta"
-    lo, mid, hi = _bounds(eta_used)
-    quantities["eta_declared"] = Quantity(
-        name="eta_declared",
-        value=dist.eta,
-        lower=dist.eta,
-        upper=dist.eta,
-        reference="Assumption 1, Sec. VI",
-    )
-    quantities["eta_used"] = Quantity(
-        name="eta_used", value=mid, lower=lo, upper=hi, reference="Theorem 1", note=eta_used_source
-    )
+        eta_used, source = eta_decl, "declared eta"
+    eta = sc.disturbance.eta
+    quantities["eta_declared"] = Quantity.exact("eta_declared", eta, "Assumption 1, Sec. VI")
+    quantities["eta_used"] = Quantity.of_ball("eta_used", eta_used, "Theorem 1", source)
+    return eta_used, source
 
-    # --- Lemma 1 gain intervals
+
+def lemma1_intervals(sc: Scenario, quantities: dict[str, Quantity]) -> None:
+    """Lemma 1's open gain intervals ``(2 q/(1 + s), (1 + s)/(2 p))``, ``s = sqrt(1 - 4 p q)``
+    (the roots of ``p k^2 - k + q = 0``), enclosed endpoint by endpoint; empty if ``p q >= 1/4``."""
+    arb = _flint().arb
     for i, (p, q) in enumerate(zip(sc.weights.P, sc.weights.Q, strict=True), start=1):
         P_, Q_ = arb(p), arb(q)
         disc = 1 - 4 * P_ * Q_
-        if disc > 0:
-            sq = disc.sqrt()
-            lo_i = 2 * Q_ / (1 + sq)
-            hi_i = (1 + sq) / (2 * P_)
-            blo, bhi = _bounds(lo_i), _bounds(hi_i)
-            quantities[f"k{i}_interval"] = Quantity(
-                name=f"k{i}_interval",
-                value=[blo[1], bhi[1]],
-                lower=[blo[0], bhi[0]],
-                upper=[blo[2], bhi[2]],
-                reference="Lemma 1",
-                note="open interval (lower root, upper root) of p k^2 - k + q = 0; "
-                "lower/upper enclose each endpoint",
-            )
-        else:
-            quantities[f"k{i}_interval"] = Quantity(
-                name=f"k{i}_interval",
+        name = f"k{i}_interval"
+        if not disc > 0:
+            quantities[name] = Quantity(
+                name=name,
                 value=None,
                 lower=None,
                 upper=None,
                 reference="Lemma 1",
                 note="empty: p q >= 1/4",
             )
+            continue
+        sq = disc.sqrt()
+        blo, bhi = _bounds(2 * Q_ / (1 + sq)), _bounds((1 + sq) / (2 * P_))
+        quantities[name] = Quantity(
+            name=name,
+            value=[blo[1], bhi[1]],
+            lower=[blo[0], bhi[0]],
+            upper=[blo[2], bhi[2]],
+            reference="Lemma 1",
+            note="open interval (lower root, upper root) of p k^2 - k + q = 0; "
+            "lower/upper enclose each endpoint",
+        )
 
-    # --- observer
-    peak = Cnorm = d0norm = None
-    edv_sup = dhat_sup = e0 = None
-    edv_note = ""
-    if obs.type.applies("theorem1.1"):  # DOB (14): the error of (15) is scalar, its pole -L1
-        gain = sc.observer.L1
-        assert gain is not None  # a DOB (14) record always carries its gain
-        L1 = arb(gain)
-        quantities["observer_gain"] = Quantity(
-            name="observer_gain",
-            value=gain,
-            lower=gain,
-            upper=gain,
-            reference="(16), Sec. VI",
-        )
-        quantities["observer_eigenvalues"] = Quantity(
-            name="observer_eigenvalues",
-            value=[[-gain, 0.0]],
-            lower=-gain,
-            upper=-gain,
-            reference="(15): l1 B2 = L1",
-            note="error pole of (15); lower/upper enclose the largest real part",
-        )
-        if D is not None and dv0 is not None:
-            # (15): e' = d' - L1 e, e(t0) = d_v(t0) (dhat(t0) = 0 by Algorithm 1), hence
-            # |e(t)| <= e^{-L1 t}|e0| + (1 - e^{-L1 t}) sup|d'|/L1 <= max(|e0|, sup|d'|/L1).
-            e0 = dv0
-            edv_sup = dv0.max(D / L1)
-            edv_note = "max(|e_dv(t0)|, sup|d_v'|/L1) from (15) with e_dv(t0) = d_v(t0)"
-        elif D is not None:
-            e0 = eta_decl
-            edv_sup = eta_decl.max(D / L1)
-            edv_note = "max(eta, sup|d_v'|/L1) from (15), |e_dv(t0)| = |d_v(t0)| <= eta"
-        if S is not None:
-            # dhat' = L1 (d_v - dhat), dhat(t0) = 0: a positive-kernel low-pass of d_v.
-            dhat_sup = S
-        else:
-            dhat_sup = eta_decl
-    else:
-        assert obs.W is not None and obs.C is not None and obs.L is not None
-        # W - L C exactly (rational), enclosed in arb: the gain as placed exactly (or the
-        # scenario's floats), never W - L C rounded in floats
-        A = error_matrix_exact(obs)
-        peak, pk_lo, pk_hi, pk_note = _peak_enclosure(A)
-        quantities["transient_peak"] = Quantity(
-            name="transient_peak",
-            value=0.5 * (pk_lo + pk_hi) if math.isfinite(pk_hi) else None,
-            lower=pk_lo,
-            upper=pk_hi,
-            reference="Theorem 1 (2), (32)",
-            note=pk_note,
-        )
-        quantities["observer_gain"] = Quantity(
-            name="observer_gain",
-            value=[float(x) for x in obs.L],
-            lower=[float(x) for x in obs.L],
-            upper=[float(x) for x in obs.L],
-            reference="(22), Algorithm 1",
-            note=f"gain source: {obs.gain_source}",
-        )
-        re_max, eig_list = _eig_enclosure(A)
-        quantities["observer_eigenvalues"] = Quantity(
-            name="observer_eigenvalues",
-            value=eig_list,
-            lower=re_max[0],
-            upper=re_max[2],
-            reference="(22)",
-            note="eigenvalues of W - L C (midpoints); lower/upper enclose "
-            "the largest real part (rigorous, acb eig)",
-        )
-        quantities["requested_poles"] = Quantity(
-            name="requested_poles",
-            value=[[z.real, z.imag] for z in obs.requested_poles],
-            lower=None,
-            upper=None,
-            reference="Algorithm 1, step 1",
-        )
-        Cv = [arb(c) for c in obs.C]
-        Cnorm = sum((c * c for c in Cv), arb(0)).sqrt()
-        _, d0norm = _exo_norm_arb(sc)
-        if d0norm is not None:
-            lo, mid, hi = _bounds(d0norm)
-            quantities["exosystem_state_norm"] = Quantity(
-                name="exosystem_state_norm",
-                value=mid,
-                lower=lo,
-                upper=hi,
-                reference="Assumption 2, (18)",
-                note="||d(t)|| of the exosystem state generating the disturbance (constant in t)",
-            )
-            e0 = d0norm
-            # e_d(t0) = d(t0) (dhat(t0) = 0), |e_dv| = |C e^{At} e_d(t0)| <= ||C|| peak ||d0||.
-            if peak is not None:  # None: W - L C proved not Hurwitz, e_d unbounded
-                edv_sup = Cnorm * peak * d0norm
-                edv_note = "||C|| sup_t||e^{(W-LC)t}|| ||d(t0)|| from (22) with e_d(t0) = d(t0)"
-                if S is not None:
-                    dhat_sup = S + edv_sup
-        if sc.observer.printed_L is not None:
-            _printed_gain_checks(sc, obs, quantities, [])
-    from drmpc_verify.certify.table import ARB_OPS
 
-    return _Ctx(
-        ops=ARB_OPS,
-        sc=sc,
-        reading=reading,
-        obs=obs,
-        a=a,
-        rho=rho,
-        vr=vr,
-        T=T,
-        delta=delta,
-        K=K,
-        kmin=kmin,
-        eta_decl=eta_decl,
-        S=S,
-        S_note=S_note,
-        D=D,
-        D_note=D_note,
-        e0=e0,
-        eta_used=eta_used,
-        eta_used_source=eta_used_source,
-        peak=peak,
-        Cnorm=Cnorm,
-        d0norm=d0norm,
-        edv_sup=edv_sup,
-        edv_note=edv_note,
-        dhat_sup=dhat_sup,
-        quantities=quantities,
+def _no_error_bounds() -> dict[str, Any]:
+    keys = ("peak", "Cnorm", "d0norm", "edv_sup", "dhat_sup", "e0")
+    return {**dict.fromkeys(keys), "edv_note": ""}
+
+
+def proposition1_error_bounds(
+    sc: Scenario,
+    S: Any | None,
+    D: Any | None,
+    dv0: Any | None,
+    eta_decl: Any,
+    quantities: dict[str, Quantity],
+) -> dict[str, Any]:
+    """DOB (14), Proposition 1: the error of (15) is scalar with pole ``-L1``; bounds on
+    ``|e_dv(t0)|``, ``sup_t |e_dv|`` and ``sup_t |dhat_v|``; records the gain and the pole."""
+    gain = sc.observer.L1
+    assert gain is not None  # a DOB (14) record always carries its gain
+    L1 = _flint().arb(gain)
+    quantities["observer_gain"] = Quantity.exact("observer_gain", gain, "(16), Sec. VI")
+    quantities["observer_eigenvalues"] = Quantity(
+        name="observer_eigenvalues",
+        value=[[-gain, 0.0]],
+        lower=-gain,
+        upper=-gain,
+        reference="(15): l1 B2 = L1",
+        note="error pole of (15); lower/upper enclose the largest real part",
     )
+    out = _no_error_bounds()
+    if D is not None and dv0 is not None:
+        # (15): e' = d' - L1 e, e(t0) = d_v(t0) (dhat(t0) = 0 by Algorithm 1), hence
+        # |e(t)| <= e^{-L1 t}|e0| + (1 - e^{-L1 t}) sup|d'|/L1 <= max(|e0|, sup|d'|/L1).
+        out["e0"] = dv0
+        out["edv_sup"] = dv0.max(D / L1)
+        out["edv_note"] = "max(|e_dv(t0)|, sup|d_v'|/L1) from (15) with e_dv(t0) = d_v(t0)"
+    elif D is not None:
+        out["e0"] = eta_decl
+        out["edv_sup"] = eta_decl.max(D / L1)
+        out["edv_note"] = "max(eta, sup|d_v'|/L1) from (15), |e_dv(t0)| = |d_v(t0)| <= eta"
+    # dhat' = L1 (d_v - dhat), dhat(t0) = 0: a positive-kernel low-pass of d_v.
+    out["dhat_sup"] = S if S is not None else eta_decl
+    return out
+
+
+def proposition2_error_bounds(
+    sc: Scenario, obs: ObserverDesign, S: Any | None, quantities: dict[str, Quantity]
+) -> dict[str, Any]:
+    """DOB (19), Proposition 2: ``sup_t ||e^{(W - LC)t}||`` (Theorem 1 (2), (32)), the
+    eigenvalues of ``W - L C`` (22), ``||C||``, the exosystem state's norm (Assumption 2) and
+    ``sup_t |e_dv| <= ||C|| peak ||d(t0)||``; records their quantities."""
+    assert obs.W is not None and obs.C is not None and obs.L is not None
+    arb = _flint().arb
+    # W - L C exactly (rational), enclosed in arb: the gain as placed exactly (or the
+    # scenario's floats), never W - L C rounded in floats
+    A = error_matrix_exact(obs)
+    out = _no_error_bounds()
+    out["peak"], pk_lo, pk_hi, pk_note = _peak_enclosure(A)
+    quantities["transient_peak"] = _peak_quantity(
+        "transient_peak", pk_lo, pk_hi, "Theorem 1 (2), (32)", pk_note
+    )
+    L = [float(x) for x in obs.L]
+    quantities["observer_gain"] = Quantity.exact(
+        "observer_gain", L, "(22), Algorithm 1", f"gain source: {obs.gain_source}"
+    )
+    re_max, eig_list = _eig_enclosure(A)
+    quantities["observer_eigenvalues"] = Quantity(
+        name="observer_eigenvalues",
+        value=eig_list,
+        lower=re_max[0],
+        upper=re_max[2],
+        reference="(22)",
+        note="eigenvalues of W - L C (midpoints); lower/upper enclose "
+        "the largest real part (rigorous, acb eig)",
+    )
+    poles = [[z.real, z.imag] for z in obs.requested_poles]
+    quantities["requested_poles"] = Quantity(
+        name="requested_poles", value=poles, lower=None, upper=None, reference="Algorithm 1, step 1"
+    )
+    Cv = [arb(c) for c in obs.C]
+    out["Cnorm"] = Cnorm = sum((c * c for c in Cv), arb(0)).sqrt()
+    _, d0norm = _exo_norm_arb(sc)
+    if d0norm is not None:
+        out["d0norm"] = out["e0"] = d0norm
+        quantities["exosystem_state_norm"] = Quantity.of_ball(
+            "exosystem_state_norm",
+            d0norm,
+            "Assumption 2, (18)",
+            "||d(t)|| of the exosystem state generating the disturbance (constant in t)",
+        )
+        # e_d(t0) = d(t0) (dhat(t0) = 0), |e_dv| = |C e^{At} e_d(t0)| <= ||C|| peak ||d0||.
+        if out["peak"] is not None:  # None: W - L C proved not Hurwitz, e_d unbounded
+            out["edv_sup"] = edv_sup = Cnorm * out["peak"] * d0norm
+            out["edv_note"] = "||C|| sup_t||e^{(W-LC)t}|| ||d(t0)|| from (22) with e_d(t0) = d(t0)"
+            if S is not None:
+                out["dhat_sup"] = S + edv_sup
+    if sc.observer.printed_L is not None:
+        _printed_gain_quantities(sc, obs, quantities)
+    return out
+
+
+def _peak_quantity(name: str, lo: float, hi: float, reference: str, note: str) -> Quantity:
+    """A transient peak ``[lo, hi]`` (value: the midpoint, ``None`` when unbounded)."""
+    value = 0.5 * (lo + hi) if math.isfinite(hi) else None
+    return Quantity(name=name, value=value, lower=lo, upper=hi, reference=reference, note=note)
 
 
 def _exo_norm_arb(sc: Scenario) -> tuple[str, Any]:
@@ -438,9 +432,10 @@ def _eig_enclosure(A: Any) -> tuple[tuple[float, float, float], list[list[float]
     return (lo, res[i][1], top), lst
 
 
-def _printed_gain_checks(
-    sc: Scenario, obs: ObserverDesign, quantities: dict[str, Quantity], checks: list[ConditionCheck]
+def _printed_gain_quantities(
+    sc: Scenario, obs: ObserverDesign, quantities: dict[str, Quantity]
 ) -> None:
+    """Eigenvalues of ``W - L_printed C`` and, where stable, its transient peak (Sec. VI)."""
     assert obs.W is not None and obs.C is not None and obs.L is not None
     Lp = np.asarray(sc.observer.printed_L, dtype=float)
     Ap = error_matrix_exact(dataclasses.replace(obs, L=Lp, L_exact=None))  # exact, not floats
@@ -455,11 +450,6 @@ def _printed_gain_checks(
     )
     if re_max[2] < 0:
         _, lo, hi, note = _peak_enclosure(Ap)
-        quantities["transient_peak_printed_gain"] = Quantity(
-            name="transient_peak_printed_gain",
-            value=0.5 * (lo + hi) if math.isfinite(hi) else None,
-            lower=lo,
-            upper=hi,
-            reference="Sec. VI, Theorem 1 (2)",
-            note=note,
+        quantities["transient_peak_printed_gain"] = _peak_quantity(
+            "transient_peak_printed_gain", lo, hi, "Sec. VI, Theorem 1 (2)", note
         )
