@@ -40,7 +40,6 @@ from drmpc_verify.certify.records import (
     VERDICTS,
     ConditionCheck,
     Quantity,
-    _bounds,
     _flint,
     verdict_of,
     worst_verdict,
@@ -210,6 +209,59 @@ def analyse(
 
 
 def _analyse(sc: Scenario, reading: Reading, varrho: float | None, eps: float | None) -> Analysis:
+    """:func:`analyse` at the working precision: the static conditions, then the table's at
+    the chosen (or witness) ``varrho``, ``eps``, with the sets where they hold."""
+    _check_arguments(sc, reading, varrho, eps)
+    arb = _flint().arb
+    cx = _build_ctx(sc, reading)
+    static = _static_conditions(cx)
+    search = _Search(cx, _specs(cx))
+    v_src = (
+        "argument" if varrho is not None else ("scenario" if sc.varrho is not None else "witness")
+    )
+    e_src = "argument" if eps is not None else ("scenario" if sc.eps is not None else "witness")
+    v_fix = varrho if varrho is not None else sc.varrho
+    e_fix = eps if eps is not None else sc.eps
+    v_use = float(v_fix) if v_fix is not None else search.witness_varrho(e_fix)
+    e_use = float(e_fix) if e_fix is not None else search.best_eps(v_use)
+    vsets = search.sets_at(lambda v: e_use)
+    feas = search.feasible(vsets, search.vdep)
+    # ---- evaluate at (v_use, e_use)
+    V, E = arb(v_use), arb(e_use)
+    conds = tuple(static + [_eval_spec(cx, s, V, E) for s in search.specs])
+    q = dict(cx.quantities)
+    q.update(_design_quantities(cx, V, E))
+    q["varrho"] = Quantity.exact("varrho", v_use, "(26), Lemma 3", f"source: {v_src}")
+    q["eps"] = Quantity.exact("eps", e_use, "(28)", f"source: {e_src}")
+    if cx.edv_sup is not None:
+        q["estimation_error_bound"] = Quantity.of_ball(
+            "estimation_error_bound", cx.edv_sup, "(15), (22), (32)", cx.edv_note
+        )
+    return Analysis(
+        scenario=sc,
+        reading=reading,
+        varrho=v_use,
+        eps=e_use,
+        varrho_source=v_src,
+        eps_source=e_src,
+        quantities=q,
+        conditions=conds,
+        checks=tuple(printed_gain_findings(sc)),
+        feasible_varrho=feas,
+        feasible_varrho_paper=search.feasible(vsets, search.paper_specs),
+        varrho_sets=vsets,
+        witness_varrho=v_use,
+        conflicts=[] if feas else _conflicts(vsets),
+        feasible_eps=search.eps_set(v_use),
+        verdict=worst_verdict([c.verdict for c in conds if c.in_verdict]),
+    )
+
+
+def _check_arguments(
+    sc: Scenario, reading: Reading, varrho: float | None, eps: float | None
+) -> None:
+    """The readings (ambiguities A-D) and the overrides: ``varrho in [0, a)`` (Problem 1),
+    ``eps > 0`` (28); a bad one raises with the field, the value and the relation expected."""
     from drmpc_verify.errors import OptionError, ScenarioError
 
     if reading.tightening not in TIGHTENINGS:
@@ -226,162 +278,151 @@ def _analyse(sc: Scenario, reading: Reading, varrho: float | None, eps: float | 
         )
     if eps is not None and not eps > 0:
         raise ScenarioError("design.eps", eps, "> 0", "(28)")
-    arb = fl_arb = _flint().arb
-    cx = _build_ctx(sc, reading)
-    static = _static_conditions(cx)
-    specs = _specs(cx)
-    a = sc.robot.a
 
-    v_src = (
-        "argument" if varrho is not None else ("scenario" if sc.varrho is not None else "witness")
-    )
-    e_src = "argument" if eps is not None else ("scenario" if sc.eps is not None else "witness")
-    v_fix = varrho if varrho is not None else sc.varrho
-    e_fix = eps if eps is not None else sc.eps
 
-    vdep = [s for s in specs if _varrho_dependent(cx, s)]
+class _Search:
+    """The sets of ``varrho`` and ``eps`` where the table's conditions hold, and the witness
+    (the largest smallest normalized margin), for one context."""
 
-    def min_norm(v: float, e: float, which: Sequence[_Spec]) -> float:
+    def __init__(self, cx: Any, specs: list[_Spec]) -> None:
+        self.cx, self.specs, self.a = cx, specs, cx.sc.robot.a
+        self.vdep = [s for s in specs if _varrho_dependent(cx, s)]
+        e_specs = [s for s in specs if s.uses_eps]
+        self.e_up = [s for s in e_specs if s.id in ("lemma3.2", "lemma4")]  # increase in eps
+        self.e_dn = [s for s in e_specs if s.id in ("eps_lt_r", "lemma3.1", "lemma3.1_held")]
+        self.paper_specs = [s for s in self.vdep if s.source == "paper"]
+        self.obj_specs = [s for s in self.vdep if _in_objective(cx, s)]
+        self.obj_paper = [s for s in self.paper_specs if _in_objective(cx, s)]
+        self.best_eps = functools.lru_cache(maxsize=4096)(self._best_eps)
+
+    def min_norm(self, v: float, e: float, which: Sequence[_Spec]) -> float:
+        """The smallest normalized margin of ``which`` at ``(v, e)`` (NaN counts as -1)."""
         worst = math.inf
-        V, E = fl_arb(v), fl_arb(e)
+        arb = _flint().arb
+        V, E = arb(v), arb(e)
         for s in which:
-            nm = _norm_margin(cx, s, V, E)
+            nm = _norm_margin(self.cx, s, V, E)
             worst = min(worst, nm if math.isfinite(nm) else -1.0)
         return worst
 
-    e_specs_all = [s for s in specs if s.uses_eps]
-    e_up = [s for s in e_specs_all if s.id in ("lemma3.2", "lemma4")]  # margins increase in eps
-    e_dn = [
-        s for s in e_specs_all if s.id in ("eps_lt_r", "lemma3.1", "lemma3.1_held")
-    ]  # margins decrease
-
-    @functools.lru_cache(maxsize=4096)
-    def best_eps(v: float) -> float:
+    def _best_eps(self, v: float) -> float:
         """Maximin over eps at fixed varrho: the crossing of the increasing and decreasing margins."""
-        r = float(_r(cx, arb(v)).mid())
+        r = float(_r(self.cx, _flint().arb(v)).mid())
         if not r > 0:
             return 1e-12
         lo, hi = 1e-9 * r, r * (1 - 1e-12)
         for _ in range(60):
             mid = 0.5 * (lo + hi)
-            if min_norm(v, mid, e_up) < min_norm(v, mid, e_dn):
+            if self.min_norm(v, mid, self.e_up) < self.min_norm(v, mid, self.e_dn):
                 lo = mid
             else:
                 hi = mid
         return 0.5 * (lo + hi)
 
-    # ---- sets in varrho (at a fixed eps)
-    def sets_at(e_for: Callable[[float], float]) -> dict[str, list[list[float]]]:
+    def sets_at(self, e_for: Callable[[float], float]) -> dict[str, list[list[float]]]:
+        """Each varrho-dependent condition's set in ``[0, a)`` at ``eps = e_for(varrho)``."""
+
         def margin_of(spec: Any) -> Callable[[float], float]:
-            return lambda v: _mid_margin(cx, spec, v, e_for(v))
+            return lambda v: _mid_margin(self.cx, spec, v, e_for(v))
 
-        return {s.id: _solve_set(margin_of(s), 0.0, a, s.strict) for s in vdep}
+        return {s.id: _solve_set(margin_of(s), 0.0, self.a, s.strict) for s in self.vdep}
 
-    def feasible(vs: dict[str, list[list[float]]], which: Sequence[_Spec]) -> list[list[float]]:
-        out: list[list[float]] = [[0.0, a]]
+    def feasible(
+        self, vs: dict[str, list[list[float]]], which: Sequence[_Spec]
+    ) -> list[list[float]]:
+        """The intersection of the sets of ``which`` in ``[0, a)``."""
+        out: list[list[float]] = [[0.0, self.a]]
         for s in which:
             out = _intersect(out, vs[s.id])
         return out
 
-    paper_specs = [s for s in vdep if s.source == "paper"]
-    obj_specs = [s for s in vdep if _in_objective(cx, s)]
-    obj_paper = [s for s in paper_specs if _in_objective(cx, s)]
-
-    # ---- witness varrho: the largest smallest normalized margin, searched in the most
-    # demanding set that is non-empty: all conditions; else the paper's stated ones; else [0, a).
-    if v_fix is None:
+    def witness_varrho(self, e_fix: float | None) -> float:
+        """The witness ``varrho``: the largest smallest normalized margin, searched in the most
+        demanding set that is non-empty: all conditions; else the paper's stated ones; else
+        ``[0, a)``.  With ``eps`` free, the maximin over ``(varrho, eps)`` (eps by
+        :meth:`best_eps`)."""
+        a = self.a
+        score: Callable[[float], float]
         if e_fix is not None:
-            vs0 = sets_at(lambda v: float(e_fix))
-            f_all, f_pap = feasible(vs0, vdep), feasible(vs0, paper_specs)
+            vs0 = self.sets_at(lambda v: float(e_fix))
+            f_all, f_pap = self.feasible(vs0, self.vdep), self.feasible(vs0, self.paper_specs)
             if f_all:
-                region, which = f_all, obj_specs
+                region, which = f_all, self.obj_specs
             elif f_pap:
-                region, which = f_pap, obj_paper
+                region, which = f_pap, self.obj_paper
             else:
-                region, which = [[0.0, a]], obj_paper or obj_specs
+                region, which = [[0.0, a]], self.obj_paper or self.obj_specs
 
             def score(v: float) -> float:
-                return min_norm(v, float(e_fix), which)
+                return self.min_norm(v, float(e_fix), which)
         else:
-            # eps free: maximin over (varrho, eps), eps by best_eps; all conditions first,
-            # then the paper's stated ones if no varrho satisfies all of them.
+            # all conditions first, then the paper's stated ones if no varrho satisfies all
             region = [[0.0, a]]
-            which = obj_specs
+            which = self.obj_specs
 
             def score(v: float) -> float:
-                return min_norm(v, best_eps(v), which)
+                return self.min_norm(v, self.best_eps(v), which)
 
-            v_try, s_try = _maximise(score, 0.0, a)
-            if s_try < 0 and obj_paper:
-                which = obj_paper
-
+            _, s_try = _maximise(score, 0.0, a)
+            if s_try < 0 and self.obj_paper:
+                which = self.obj_paper
         best_v, best_s = None, -math.inf
         for lo_i, hi_i in region:
             v_i, s_i = _maximise(score, lo_i, hi_i)
             if s_i > best_s:
                 best_v, best_s = v_i, s_i
-        v_use = float(best_v)  # type: ignore[arg-type]
-    else:
-        v_use = float(v_fix)
-    e_use = float(e_fix) if e_fix is not None else best_eps(v_use)
+        return float(best_v)  # type: ignore[arg-type]
 
-    vsets = sets_at(lambda v: e_use)
-    feas = feasible(vsets, vdep)
-    feas_paper = feasible(vsets, paper_specs)
-    # varrho-independent conditions that fail exclude every varrho
+    def eps_set(self, v_use: float) -> list[list[float]]:
+        """The set of ``eps`` where every eps-dependent condition holds at ``v_use``."""
+        cx = self.cx
+        r_use = float(_r(cx, _flint().arb(v_use)).mid())
+        feps: list[list[float]] = [[0.0, max(r_use, 0.0) * 4 + 1e-12]]
+
+        def eps_margin_of(spec: Any) -> Callable[[float], float]:
+            return lambda e: _mid_margin(cx, spec, v_use, e) if e > 0 else -1.0
+
+        for s in self.specs:
+            if s.uses_eps:
+                st = _solve_set(eps_margin_of(s), 1e-15, max(r_use, 1e-12) * 4, s.strict, n=64)
+                feps = _intersect(feps, st)
+        return feps
+
+
+def _conflicts(vsets: dict[str, list[list[float]]]) -> list[dict[str, Any]]:
+    """When no varrho satisfies every condition: the pairs of conditions whose sets are
+    disjoint (with the gap between them), and the conditions that fail for every varrho."""
     conflicts: list[dict[str, Any]] = []
-    if not feas:
-        ids = [s.id for s in vdep]
-        for i in range(len(ids)):
-            for j in range(i + 1, len(ids)):
-                A_, B_ = vsets[ids[i]], vsets[ids[j]]
-                if not _intersect(A_, B_):
-                    gap = _gap(A_, B_)
-                    conflicts.append(
-                        {
-                            "conditions": [ids[i], ids[j]],
-                            "sets": {ids[i]: A_, ids[j]: B_},
-                            "gap": gap,
-                        }
-                    )
-        for sid, st in vsets.items():
-            if not st:
+    ids = list(vsets)
+    for i in range(len(ids)):
+        for j in range(i + 1, len(ids)):
+            A_, B_ = vsets[ids[i]], vsets[ids[j]]
+            if not _intersect(A_, B_):
+                sets = {ids[i]: A_, ids[j]: B_}
                 conflicts.append(
-                    {
-                        "conditions": [sid],
-                        "sets": {sid: []},
-                        "gap": None,
-                        "note": "fails for every varrho in [0, a)",
-                    }
+                    {"conditions": [ids[i], ids[j]], "sets": sets, "gap": _gap(A_, B_)}
                 )
+    for sid, st in vsets.items():
+        if not st:
+            conflicts.append(
+                {
+                    "conditions": [sid],
+                    "sets": {sid: []},
+                    "gap": None,
+                    "note": "fails for every varrho in [0, a)",
+                }
+            )
+    return conflicts
 
-    # ---- evaluate at (v_use, e_use)
-    V, E = arb(v_use), arb(e_use)
-    dyn = [_eval_spec(cx, s, V, E) for s in specs]
-    conds = tuple(static + dyn)
-    # eps set at v_use
-    e_specs = [s for s in specs if s.uses_eps]
-    r_use = float(_r(cx, V).mid())
-    feps: list[list[float]] = [[0.0, max(r_use, 0.0) * 4 + 1e-12]]
 
-    def eps_margin_of(spec: Any) -> Callable[[float], float]:
-        return lambda e: _mid_margin(cx, spec, v_use, e) if e > 0 else -1.0
-
-    for s in e_specs:
-        st = _solve_set(
-            eps_margin_of(s),
-            1e-15,
-            max(r_use, 1e-12) * 4,
-            s.strict,
-            n=64,
-        )
-        feps = _intersect(feps, st)
-
-    q = dict(cx.quantities)
+def _design_quantities(cx: Any, V: Any, E: Any) -> dict[str, Quantity]:
+    """The quantities at the design values: ``lambda_r`` (Lemma 1), ``r`` (27), the levels of
+    ``Omega_f`` and ``Omega``, Lemma 3 (1)'s bound on varrho, and under held compensation the
+    constants of Theorem 2 (:func:`~drmpc_verify.certify.held.held_quantities`)."""
     lam = _lam_r(cx, V)
     r = _r(cx, V)
-    for nm, val, ref, note in (
-        ("lambda_r", lam, "Lemma 1, Problem 1", f"reading: {reading.lambda_r}"),
+    rows = (
+        ("lambda_r", lam, "Lemma 1, Problem 1", f"reading: {cx.reading.lambda_r}"),
         ("r", r, "Problem 1, (27)", "r = (a - varrho)(1 - lambda_r)/sqrt(k1^2 + k2^2)"),
         (
             "omega_f_level",
@@ -401,51 +442,10 @@ def _analyse(sc: Scenario, reading: Reading, varrho: float | None, eps: float | 
             "Lemma 3 (1)",
             "e^{-aT}(r - eps)/delta",
         ),
-    ):
-        lo, mid, hi = _bounds(val)
-        q[nm] = Quantity(name=nm, value=mid, lower=lo, upper=hi, reference=ref, note=note)
-    if reading.compensation == "held":
+    )
+    q = {nm: Quantity.of_ball(nm, val, ref, note) for nm, val, ref, note in rows}
+    if cx.reading.compensation == "held":
         from drmpc_verify.certify.held import held_quantities
 
         q.update(held_quantities(cx, V, E, r))
-    q["varrho"] = Quantity(
-        name="varrho",
-        value=v_use,
-        lower=v_use,
-        upper=v_use,
-        reference="(26), Lemma 3",
-        note=f"source: {v_src}",
-    )
-    q["eps"] = Quantity(
-        name="eps", value=e_use, lower=e_use, upper=e_use, reference="(28)", note=f"source: {e_src}"
-    )
-    if cx.edv_sup is not None:
-        lo, mid, hi = _bounds(cx.edv_sup)
-        q["estimation_error_bound"] = Quantity(
-            name="estimation_error_bound",
-            value=mid,
-            lower=lo,
-            upper=hi,
-            reference="(15), (22), (32)",
-            note=cx.edv_note,
-        )
-    checks = tuple(printed_gain_findings(sc))
-    verdict = worst_verdict([c.verdict for c in conds if c.in_verdict])
-    return Analysis(
-        scenario=sc,
-        reading=reading,
-        varrho=v_use,
-        eps=e_use,
-        varrho_source=v_src,
-        eps_source=e_src,
-        quantities=q,
-        conditions=conds,
-        checks=checks,
-        feasible_varrho=feas,
-        feasible_varrho_paper=feas_paper,
-        varrho_sets=vsets,
-        witness_varrho=v_use,
-        conflicts=conflicts,
-        feasible_eps=feps,
-        verdict=verdict,
-    )
+    return q
