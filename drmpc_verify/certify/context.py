@@ -276,14 +276,11 @@ def proposition2_error_bounds(
     quantities["observer_gain"] = Quantity.exact(
         "observer_gain", L, "(22), Algorithm 1", f"gain source: {obs.gain_source}"
     )
-    re_max, eig_list = _eig_enclosure(A)
-    quantities["observer_eigenvalues"] = Quantity(
-        name="observer_eigenvalues",
-        value=eig_list,
-        lower=re_max[0],
-        upper=re_max[2],
-        reference="(22)",
-        note="eigenvalues of W - L C (midpoints); lower/upper enclose "
+    quantities["observer_eigenvalues"] = _eigenvalue_quantity(
+        "observer_eigenvalues",
+        A,
+        "(22)",
+        "eigenvalues of W - L C (midpoints); lower/upper enclose "
         "the largest real part (rigorous, acb eig)",
     )
     poles = [[z.real, z.imag] for z in obs.requested_poles]
@@ -310,6 +307,15 @@ def proposition2_error_bounds(
     if sc.observer.printed_L is not None:
         _printed_gain_quantities(sc, obs, quantities)
     return out
+
+
+def _eigenvalue_quantity(name: str, A: Any, reference: str, note: str) -> Quantity:
+    """The eigenvalues of ``A`` (midpoints) with ``[lower, upper]`` enclosing the largest real
+    part (:func:`_eig_enclosure`)."""
+    re_max, eigs = _eig_enclosure(A)
+    return Quantity(
+        name=name, value=eigs, lower=re_max[0], upper=re_max[2], reference=reference, note=note
+    )
 
 
 def _peak_quantity(name: str, lo: float, hi: float, reference: str, note: str) -> Quantity:
@@ -439,16 +445,11 @@ def _printed_gain_quantities(
     assert obs.W is not None and obs.C is not None and obs.L is not None
     Lp = np.asarray(sc.observer.printed_L, dtype=float)
     Ap = error_matrix_exact(dataclasses.replace(obs, L=Lp, L_exact=None))  # exact, not floats
-    re_max, eigs = _eig_enclosure(Ap)
-    quantities["printed_gain_eigenvalues"] = Quantity(
-        name="printed_gain_eigenvalues",
-        value=eigs,
-        lower=re_max[0],
-        upper=re_max[2],
-        reference="Sec. VI",
-        note="eigenvalues of W - L_printed C",
+    q = _eigenvalue_quantity(
+        "printed_gain_eigenvalues", Ap, "Sec. VI", "eigenvalues of W - L_printed C"
     )
-    if re_max[2] < 0:
+    quantities["printed_gain_eigenvalues"] = q
+    if q.upper < 0:
         _, lo, hi, note = _peak_enclosure(Ap)
         quantities["transient_peak_printed_gain"] = _peak_quantity(
             "transient_peak_printed_gain", lo, hi, "Sec. VI, Theorem 1 (2)", note

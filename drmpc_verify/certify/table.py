@@ -226,8 +226,21 @@ def _r(cx: _Ctx, rho_: Any):
     return (cx.a - rho_) * (1 - _lam_r(cx, rho_)) / cx.K
 
 
+# the readings and observers the table's texts and conditions depend on
 def _literal(cx: Any) -> bool:
     return cx.reading.lambda_r == "literal"
+
+
+def _shift(cx: Any) -> bool:
+    return cx.reading.tightening == "shift"
+
+
+def _held(cx: Any) -> bool:
+    return cx.reading.compensation == "held"
+
+
+def _dob14(cx: Any) -> bool:
+    return "theorem1.1" in cx.obs.type.conditions
 
 
 @_condition(
@@ -347,10 +360,6 @@ def _held_offset(cx, v):
     return cx.delta * cx.D / 2
 
 
-def _held(cx: Any) -> bool:
-    return cx.reading.compensation == "held"
-
-
 @_condition(
     "lemma3.1_held",
     "Lemma 3 (1), (34)-(36) under held compensation (30)",
@@ -401,10 +410,6 @@ def _spec_l32_held(cx, v, e):
     return lhs, rhs, rhs - lhs
 
 
-def _dob14(cx: Any) -> bool:
-    return "theorem1.1" in cx.obs.type.conditions
-
-
 @_condition(
     "theorem1.1",
     "Theorem 1 (1)",
@@ -441,10 +446,6 @@ def _spec_thm12(cx, v, e):
 )
 def _spec_edv(cx, v, e):
     return cx.edv_sup, v, v - cx.edv_sup
-
-
-def _shift(cx: Any) -> bool:
-    return cx.reading.tightening == "shift"
 
 
 @_condition(

@@ -8,6 +8,7 @@ recomputes every condition in rigorous interval arithmetic
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -231,13 +232,4 @@ class Problem1Constants:
             ``varrho``, ``eps``, ``r``, ``lambda_r`` (floats), the two readings and the two sources
             (strings).
         """
-        return {
-            "varrho": self.varrho,
-            "eps": self.eps,
-            "r": self.r,
-            "lambda_r": self.lambda_r,
-            "tightening": self.tightening,
-            "lambda_r_reading": self.lambda_r_reading,
-            "varrho_source": self.varrho_source,
-            "eps_source": self.eps_source,
-        }
+        return dataclasses.asdict(self)

@@ -37,6 +37,7 @@ Method
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import math
 from collections.abc import Sequence
@@ -47,6 +48,7 @@ from typing import Any
 from flint import arb
 
 from drmpc_verify.errors import ScenarioError
+from drmpc_verify.rigorous._newton import newton_max
 from drmpc_verify.rigorous.arb import down, precision, up
 
 __all__ = ["SupEnclosure", "harmonic_sup", "phasor"]
@@ -91,14 +93,8 @@ class SupEnclosure:
     periodic: bool
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe dictionary of the fields."""
-        return {
-            "lower": float(self.lower),
-            "upper": float(self.upper),
-            "t_at": None if self.t_at is None else float(self.t_at),
-            "method": str(self.method),
-            "periodic": bool(self.periodic),
-        }
+        """JSON-safe dictionary of the fields (plain numbers and strings)."""
+        return dataclasses.asdict(self)
 
 
 # --------------------------------------------------------------------------- helpers
@@ -213,24 +209,12 @@ class _PeriodicBB:
         return f, d1, d2
 
     def newton(self, u0: float, half: float) -> float:
-        lo, hi = u0 - half, u0 + half
-        u = u0
-        best_u, best_f = u0, -_INF
-        for _ in range(40):
-            f, d1, d2 = self._f(u)
-            if f > best_f:
-                best_u, best_f = u, f
-            if d1 > 0:
-                lo = u
-            else:
-                hi = u
-            un = u - d1 / d2 if d2 < 0 else 0.5 * (lo + hi)
-            if not lo < un < hi:
-                un = 0.5 * (lo + hi)
-            if abs(un - u) <= 1e-16 * max(1.0, abs(u)):
-                u = un
-                break
-            u = un
+        """Float guess of a local maximum of ``g`` in ``[u0 - half, u0 + half]`` (no proof)."""
+
+        def converged(u: float, un: float, lo: float, hi: float) -> bool:
+            return abs(un - u) <= 1e-16 * max(1.0, abs(u))
+
+        best_u, best_f, u = newton_max(self._f, u0, u0 - half, u0 + half, 40, converged)
         f, _, _ = self._f(u)
         if f > best_f:
             best_u = u

@@ -84,6 +84,7 @@ import numpy as np
 from flint import arb, arb_mat
 
 from drmpc_verify.errors import ScenarioError
+from drmpc_verify.rigorous._newton import newton_max
 from drmpc_verify.rigorous.matrix import (
     _INF,
     _SCALE_FREE,
@@ -154,16 +155,8 @@ class TransientEnclosure:
     method: str
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe dictionary of the fields."""
-        return {
-            "lower": float(self.lower),
-            "upper": float(self.upper),
-            "t_peak": float(self.t_peak),
-            "rel_width": float(self.rel_width),
-            "intervals": int(self.intervals),
-            "t_tail": float(self.t_tail),
-            "method": str(self.method),
-        }
+        """JSON-safe dictionary of the fields (plain numbers and strings)."""
+        return dataclasses.asdict(self)
 
 
 # --------------------------------------------------------------------------- main solver
@@ -486,24 +479,11 @@ class _Solver:
         if not hi > lo:
             return
         t = min(max(t0, lo), hi)
-        best_t, best_f = t, -_INF
-        for _ in range(60):
-            f, f1, f2 = self._fderivs(t)
-            if f > best_f:
-                best_t, best_f = t, f
-            if f1 > 0:
-                lo = t
-            else:
-                hi = t
-            if f2 < 0:
-                tn = t - f1 / f2
-            else:
-                tn = 0.5 * (lo + hi)
-            if not lo < tn < hi:
-                tn = 0.5 * (lo + hi)
-            if abs(tn - t) <= 4e-16 * max(abs(t), 1e-300) or hi - lo <= 1e-15 * max(hi, 1e-300):
-                break
-            t = tn
+
+        def converged(t: float, tn: float, lo: float, hi: float) -> bool:
+            return abs(tn - t) <= 4e-16 * max(abs(t), 1e-300) or hi - lo <= 1e-15 * max(hi, 1e-300)
+
+        best_t, _, _ = newton_max(self._fderivs, t, lo, hi, 60, converged)
         E, S = self._expm_arb(best_t)
         Sf = _to_float(S)
         wV = _eigh(0.5 * (Sf + Sf.T))
@@ -527,6 +507,8 @@ class _Solver:
         return lam <= 0.0
 
     def run(self) -> TransientEnclosure:
+        """The enclosure: log-norm shortcut, else sweep (phase A), local refinement of the
+        lower bound, branch and bound (phase B) and the final certification of the pair."""
         if self.setup():
             return TransientEnclosure(
                 lower=1.0,
@@ -538,6 +520,22 @@ class _Solver:
                 method="Lyapunov-certified Hurwitz; log-norm mu2(A) <= 0 proved in arb, so "
                 "||e^{At}|| <= e^{mu2 t} <= 1 = ||e^{A 0}||",
             )
+        tau0, hmax, hmin = self._steps()
+        intervals, tail_sq, t_tail, complete = self._sweep(tau0, hmax)
+        # ---- local refinement of the lower bound near the best grid point
+        tb = self.t_peak
+        step = hmax
+        for iv in intervals:
+            if iv.a <= tb <= iv.a + iv.h:
+                step = iv.h
+                break
+        self._refine(tb, tb - step, min(tb + step, t_tail))
+        final_U, searched = self._branch_and_bound(intervals, tail_sq, t_tail, hmin)
+        return self._result(final_U, t_tail, complete and searched)
+
+    def _steps(self) -> tuple[float, float, float]:
+        """``(tau0, hmax, hmin)``: the first step (a power of two below ``1/(8 ||A||)``), the
+        largest (about 1/16 of the slowest time constant) and the smallest step of the grid."""
         nA = float(np.linalg.norm(self.A))
         eig = np.linalg.eigvals(self.A)
         slow = float(np.min(np.abs(eig.real)))
@@ -546,18 +544,16 @@ class _Solver:
         hmax_target = (1.0 / slow) / 16.0
         m = max(0, math.floor(math.log2(max(hmax_target / tau0, 1.0))))
         m = min(m, 900)
-        hmax = tau0 * 2.0**m
-        hmin = tau0 * 2.0**-60
+        return tau0, tau0 * 2.0**m, tau0 * 2.0**-60
 
-        # ---- phase A: sweep forward until the tail bound is below the lower bound
+    def _sweep(self, tau0: float, hmax: float) -> tuple[list[_Interval], float, float, bool]:
+        """Phase A: bound intervals forward (steps doubling up to ``hmax``) until the Lyapunov
+        tail bound is below the lower bound; ``(intervals, tail_sq, t_tail, complete)``."""
         intervals: list[_Interval] = []
         ta = arb(0)
         pt, E = self._new_point(ta)
         h = tau0
         runmax = 0.0
-        tail_sq = _INF
-        t_tail = _INF
-        complete = True
         while True:
             # [0, h] is covered by the intervals already bounded when h <= t
             G = runmax if (pt.t >= h and runmax > 0.0) else _INF
@@ -570,27 +566,18 @@ class _Solver:
             # lambda_max(E^T P E)/lambda_min(P) >= ||E||^2: no use trying before ||E|| < lower
             val = self._tail_sq(E, self.lower_sq) if pt.est < self.lower_sq else None
             if val is not None:
-                tail_sq, t_tail = val, _up(ta)
-                break
+                return intervals, val, _up(ta), True
             if self.count >= self.max_intervals:
                 val = self._tail_sq(E, None)
-                tail_sq = _INF if val is None else val
-                t_tail = _up(ta)
-                complete = False
-                break
+                return intervals, _INF if val is None else val, _up(ta), False
             if h < hmax and 2.0 * h <= pt.t:
                 h = 2.0 * h
 
-        # ---- local refinement of the lower bound near the best grid point
-        tb = self.t_peak
-        step = hmax
-        for iv in intervals:
-            if iv.a <= tb <= iv.a + iv.h:
-                step = iv.h
-                break
-        self._refine(tb, tb - step, min(tb + step, t_tail))
-
-        # ---- phase B: branch and bound
+    def _branch_and_bound(
+        self, intervals: list[_Interval], tail_sq: float, t_tail: float, hmin: float
+    ) -> tuple[float, bool]:
+        """Phase B: split the interval of the largest upper bound until every bound is within
+        ``rtol`` of the lower bound; ``(the largest upper bound left, complete)``."""
         heap: list[tuple[float, int, _Interval]] = []
         disc = tail_sq  # max of the upper bounds of everything no longer in the heap
         serial = 0
@@ -625,8 +612,7 @@ class _Solver:
                 final_U = disc
                 continue
             if self.count >= self.max_intervals or iv.h <= hmin:
-                complete = False
-                break
+                return final_U, False
             h2 = 0.5 * iv.h
             ptm = self._new_point(iv.pt.ta + arb(h2), iv.pt.S, h2)[0]
             # convexity of s -> lambda_max(S0 + s S1): the midpoint value is below the chord
@@ -640,7 +626,11 @@ class _Solver:
             ):
                 tb = self.t_peak
                 self._refine(tb, tb - 2 * h2, min(tb + 2 * h2, t_tail))
-        # certify the reported pair (t_peak, lower) once more from e^{A t_peak} itself
+        return final_U, True
+
+    def _result(self, final_U: float, t_tail: float, complete: bool) -> TransientEnclosure:
+        """The enclosure, with the pair ``(t_peak, lower)`` certified once more from
+        ``e^{A t_peak}`` itself and the bounds rounded outward."""
         _, Sp = self._expm_arb(self.t_peak)
         Spf = _to_float(Sp)
         wV = _eigh(0.5 * (Spf + Spf.T))
@@ -712,28 +702,8 @@ def transient_peak(
     Implements ``max_{t>=t0} ||e^{(W-LC)(t-t0)}||`` of Theorem 1 (2) (the paper bounds
     it by (32)).  The proof method is described in the module docstring.
     """
-    Aa_in: arb_mat | None = None
-    if isinstance(A, arb_mat):
-        Aa_in = A
-        if A.nrows() != A.ncols() or A.nrows() == 0:
-            raise NotHurwitzError(
-                f"A: shape ({A.nrows()}, {A.ncols()}); expected a non-empty square (n, n) matrix"
-            )
-        if not all(e.is_finite() for e in A.entries()):
-            raise NotHurwitzError("A: non-finite ball entries; expected a finite real matrix")
-        a = _to_float(A)
-        if not np.all(np.isfinite(a)):
-            raise ScenarioError(
-                "A", "entries beyond the float range", "entries of magnitude < 1.8e308"
-            )
-    else:
-        a = _validate_square(A)
-    if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and 0.0 < rtol <= 0.5):
-        raise ScenarioError("rtol", rtol, "a float in (0, 0.5]")
-    if not (isinstance(prec, int) and 53 <= prec <= 4096):
-        raise ScenarioError("prec", prec, "an integer number of bits in [53, 4096]")
-    if not (isinstance(max_intervals, int) and max_intervals >= 1):
-        raise ScenarioError("max_intervals", max_intervals, "an integer >= 1")
+    a, Aa_in = _float_guesses(A)
+    _check_options(rtol, prec, max_intervals)
     # sup_t ||e^{At}|| is invariant under time scaling: for A = 2^e B the peak of A at time
     # t is the peak of B at 2^e t.  Very large or small matrices are scaled by an exact power
     # of two (the float guesses would overflow or underflow otherwise) and the times mapped back.
@@ -752,8 +722,39 @@ def transient_peak(
             base = Aa_in if Aa_in is not None else arb_mat(a_exact.tolist())
             Ab = base * arb(2) ** (-e)
         enc = _Solver(a, float(rtol), max_intervals, prec, Ab).run()
-    if not e:
-        return enc
+    return _times_mapped_back(enc, e) if e else enc
+
+
+def _float_guesses(A: Any) -> tuple[np.ndarray, arb_mat | None]:
+    """``(float matrix, ball matrix or None)`` of the argument of :func:`transient_peak`,
+    validated: a finite real square matrix (floats exact) or a finite ``arb_mat``."""
+    if not isinstance(A, arb_mat):
+        return _validate_square(A), None
+    if A.nrows() != A.ncols() or A.nrows() == 0:
+        raise NotHurwitzError(
+            f"A: shape ({A.nrows()}, {A.ncols()}); expected a non-empty square (n, n) matrix"
+        )
+    if not all(e.is_finite() for e in A.entries()):
+        raise NotHurwitzError("A: non-finite ball entries; expected a finite real matrix")
+    a = _to_float(A)
+    if not np.all(np.isfinite(a)):
+        raise ScenarioError("A", "entries beyond the float range", "entries of magnitude < 1.8e308")
+    return a, A
+
+
+def _check_options(rtol: Any, prec: Any, max_intervals: Any) -> None:
+    """The options of :func:`transient_peak` (field, value, expected range)."""
+    if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and 0.0 < rtol <= 0.5):
+        raise ScenarioError("rtol", rtol, "a float in (0, 0.5]")
+    if not (isinstance(prec, int) and 53 <= prec <= 4096):
+        raise ScenarioError("prec", prec, "an integer number of bits in [53, 4096]")
+    if not (isinstance(max_intervals, int) and max_intervals >= 1):
+        raise ScenarioError("max_intervals", max_intervals, "an integer >= 1")
+
+
+def _times_mapped_back(enc: TransientEnclosure, e: int) -> TransientEnclosure:
+    """The enclosure of ``2^-e A`` as that of ``A``: times scaled by ``2^-e`` (the tail time
+    rounded up); raises when the peak time is not representable."""
     t_peak = math.ldexp(enc.t_peak, -e)
     t_tail = enc.t_tail
     if math.isfinite(t_tail):  # rounded up: the tail statement holds beyond it
