@@ -8,7 +8,6 @@ recomputes every condition in rigorous interval arithmetic
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -17,6 +16,7 @@ import numpy as np
 
 from drmpc_verify._docstrings import fill_doc
 from drmpc_verify.errors import OptionError
+from drmpc_verify.jsonio import fields_dict
 
 if TYPE_CHECKING:
     pass
@@ -232,4 +232,4 @@ class Problem1Constants:
             ``varrho``, ``eps``, ``r``, ``lambda_r`` (floats), the two readings and the two sources
             (strings).
         """
-        return dataclasses.asdict(self)
+        return fields_dict(self)

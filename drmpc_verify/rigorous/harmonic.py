@@ -37,7 +37,6 @@ Method
 
 from __future__ import annotations
 
-import dataclasses
 import heapq
 import math
 from collections.abc import Sequence
@@ -48,6 +47,7 @@ from typing import Any
 from flint import arb
 
 from drmpc_verify.errors import ScenarioError
+from drmpc_verify.jsonio import fields_dict
 from drmpc_verify.rigorous._newton import newton_max
 from drmpc_verify.rigorous.arb import down, precision, up
 
@@ -94,7 +94,7 @@ class SupEnclosure:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dictionary of the fields (plain numbers and strings)."""
-        return dataclasses.asdict(self)
+        return fields_dict(self)
 
 
 # --------------------------------------------------------------------------- helpers

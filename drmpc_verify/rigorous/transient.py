@@ -84,6 +84,7 @@ import numpy as np
 from flint import arb, arb_mat
 
 from drmpc_verify.errors import ScenarioError
+from drmpc_verify.jsonio import fields_dict
 from drmpc_verify.rigorous._newton import newton_max
 from drmpc_verify.rigorous.matrix import (
     _INF,
@@ -156,7 +157,7 @@ class TransientEnclosure:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dictionary of the fields (plain numbers and strings)."""
-        return dataclasses.asdict(self)
+        return fields_dict(self)
 
 
 # --------------------------------------------------------------------------- main solver
