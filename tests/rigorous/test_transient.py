@@ -504,7 +504,12 @@ def test_certified_eigenvalue_bounds(data) -> None:
         Ma = arb_mat(M.tolist())
         hi, lo = _lmax_upper(Ma), _lmin_lower(Ma)
     with mp.workdps(MP_DPS):
-        ev = mp.eigsy(mp.matrix(M.tolist()), eigvals_only=True)
+        Mm = mp.matrix(M.tolist())
+        ev = mp.eigsy(Mm, eigvals_only=True)
         top, bot = max(ev), min(ev)
-    assert top <= mp.mpf(hi) and mp.mpf(lo) <= bot
+        # the reference's own error: eigsy is backward stable at MP_DPS digits, so its
+        # eigenvalues are within ~||M|| 10^-MP_DPS of the exact ones (an exact 0 can come out
+        # as -1e-302 for entries ~1e-251); far below any loss of the certified bounds
+        slack = mp.mnorm(Mm, "f") * mp.mpf(10) ** (5 - MP_DPS)
+    assert top - slack <= mp.mpf(hi) and mp.mpf(lo) <= bot + slack
     assert hi - float(top) <= 1e-9 * max(1.0, abs(float(top)))
