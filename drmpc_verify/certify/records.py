@@ -103,13 +103,15 @@ class Quantity:
 
     @classmethod
     def of_ball(cls, name: str, x: Any, reference: str, note: str = "") -> Quantity:
-        """The quantity enclosed by the arb ball ``x``: its midpoint and outward-rounded ends."""
+        """The quantity ``name`` enclosed by the arb ball ``x`` (value: its midpoint; lower,
+        upper: its ends rounded outward), with its paper ``reference`` and ``note``."""
         lo, mid, hi = _bounds(x)
         return cls(name=name, value=mid, lower=lo, upper=hi, reference=reference, note=note)
 
     @classmethod
     def exact(cls, name: str, x: Any, reference: str, note: str = "") -> Quantity:
-        """A quantity known exactly (a float of the scenario, or a list of them)."""
+        """The quantity ``name`` known exactly: ``x`` (a float of the scenario, or a list of
+        them) as value, lower and upper, with its paper ``reference`` and ``note``."""
         return cls(name=name, value=x, lower=x, upper=x, reference=reference, note=note)
 
     def to_dict(self) -> dict[str, Any]:
