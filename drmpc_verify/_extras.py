@@ -1,7 +1,7 @@
 """Optional dependencies: one helper that imports a module of an extra or says what to install.
 
-The extras are declared in ``pyproject.toml`` (``design``, ``plot``, ``falsify``, ``report``,
-``campaign``, ``dask``).  Code that needs one imports it through :func:`require`, so a missing
+The extras are declared in ``pyproject.toml`` (``sim``, ``design``, ``plot``, ``falsify``,
+``report``, ``campaign``, ``dask``).  Code that needs one imports it through :func:`require`, so a missing
 package surfaces as :class:`~drmpc_verify.errors.MissingExtraError`: one line naming the
 ``pip install`` to run, which the CLI prints as ``error: ...`` with exit status 2.
 """
@@ -13,10 +13,12 @@ from types import ModuleType
 
 from drmpc_verify.errors import MissingExtraError
 
-__all__ = ["EXTRAS", "require", "check"]
+__all__ = ["EXTRAS", "require", "check", "check_sim"]
 
 #: Top-level module -> the extra that installs it.
 EXTRAS: dict[str, str] = {
+    # CasADi (Problem 1, the simulator): simulate, falsify, margins, campaign, report
+    "casadi": "sim",
     "cvxpy": "design",
     "clarabel": "design",
     "matplotlib": "plot",
@@ -72,3 +74,9 @@ def check(feature: str, *modules: str, extra: str | None = None) -> None:
     """:func:`require` each of ``modules`` without returning them (fail before any work)."""
     for m in modules:
         require(m, feature, extra)
+
+
+def check_sim(feature: str) -> None:
+    """Fail before any work unless the ``sim`` extra (CasADi: Problem 1, the closed loop) is
+    installed; ``feature`` names the command for the message."""
+    check(feature, "casadi", extra="sim")

@@ -1,5 +1,6 @@
 """Conditions that do not depend on ``varrho`` or ``eps``: Lemma 1 (gain intervals, (12) by AD),
-Propositions 1-2, Assumptions 1-2, the equation-consistency checks (6), (15), (20) by AD, and
+Propositions 1-2, Assumptions 1-2, the equation-consistency checks (6), (15), (20) (in
+:mod:`~drmpc_verify.certify.consistency`), and
 the informational checks of printed numbers.
 """
 
@@ -11,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from drmpc_verify.certify.consistency import consistency_checks
 from drmpc_verify.certify.context import _Ctx, _exo_norm_arb
 from drmpc_verify.certify.records import (
     ConditionCheck,
@@ -18,10 +20,9 @@ from drmpc_verify.certify.records import (
     _bounds,
     _Cond,
     _flint,
-    _make_check,
     verdict_of,
 )
-from drmpc_verify.paper.observers import design_observer, pbh_margin
+from drmpc_verify.paper.observers import pbh_margin
 from drmpc_verify.rigorous.arb import up as _up
 
 if TYPE_CHECKING:
@@ -202,7 +203,7 @@ def _static_conditions(cx: _Ctx) -> list[ConditionCheck]:
     out.append(assumption1(cx))
     if "assumption2" in cx.obs.type.conditions:
         out.append(assumption2(cx))
-    out.extend(_consistency_checks(cx.sc))
+    out.extend(consistency_checks(cx.sc))
     return out
 
 
@@ -489,201 +490,3 @@ def _eq12_check(sc: Scenario) -> ConditionCheck:
         source="paper",
         note=note,
     )
-
-
-# --------------------------------------------------------------------------- consistency (AD)
-def _consistency_checks(sc: Scenario) -> list[ConditionCheck]:
-    """(6) from (4)-(5) and (3); (15) from (14); (20) from (19); ``B1 [d, 0] = B2 d``."""
-    import casadi as ca
-
-    from drmpc_verify.paper.kinematics import B1, B2, follower_rhs, reference_rhs, rotation
-    from drmpc_verify.paper.observers import exosystem_W
-
-    rho = sc.robot.rho
-    rng = np.random.default_rng(6)
-    out: list[ConditionCheck] = []
-
-    xf = ca.SX.sym("xf", 3)
-    xr = ca.SX.sym("xr", 3)
-    u = ca.SX.sym("u", 2)
-    dv = ca.SX.sym("dv")
-    vr = ca.SX.sym("vr")
-    wr = ca.SX.sym("wr")
-    xfd = follower_rhs(xf, u, dv, rho, xp=ca)
-    xrd = reference_rhs(xr, vr, wr, xp=ca)
-    pts = [rng.uniform(-1, 1, 12) for _ in range(40)]
-
-    def resid_for(conv: str, sign: float, printed_term: bool) -> float:
-        R = rotation(xf[2], conv, xp=ca)
-        p = ca.mtimes(R, xr[0:2] - xf[0:2])
-        pdot = ca.jtimes(p, ca.vertcat(xf, xr), ca.vertcat(xfd, xrd))
-        thrf = xr[2] - xf[2]
-        nominal = ca.vertcat(
-            u[1] * p[1] - u[0] + vr * ca.cos(thrf), -u[1] * p[0] - rho * u[1] + vr * ca.sin(thrf)
-        )
-        if printed_term:
-            dterm = sign * ca.mtimes(R, B2(xf[2], xp=ca)[0:2]) * dv
-        else:
-            dterm = sign * ca.vertcat(dv, 0)
-        f = ca.Function("r", [xf, xr, u, dv, vr, wr], [pdot - nominal - dterm])
-        worst = 0.0
-        for z in pts:
-            val = f(z[0:3] * [1, 1, math.pi], z[3:6] * [1, 1, math.pi], z[6:8], z[8], z[9], z[10])
-            worst = max(worst, float(ca.norm_inf(val)))
-        return worst
-
-    variants = {
-        "printed R, printed +R B2 d_v": resid_for("printed", 1.0, True),
-        "body R^T, printed +R B2 d_v": resid_for("body", 1.0, True),
-        "body R^T, -R B2 d_v": resid_for("body", -1.0, True),
-    }
-    tol = 1e-12
-    consistent = [k for k, v in variants.items() if v <= tol]
-    best = min(variants.values())
-    note = "; ".join(f"{k}: residual {v:.1e}" for k, v in variants.items())
-    out.append(
-        _make_check(
-            id="consistency.eq6",
-            reference="(4)-(6), ambiguity A",
-            statement="(6) is the time derivative of (4)-(5) along (1), (3) under some frame convention "
-            "(AD, 40 random points); consistent: "
-            + (", ".join(consistent) if consistent else "none"),
-            relation="min residual <= 1e-12",
-            lhs=best,
-            rhs=tol,
-            margin=tol - best,
-            strict=False,
-            source="paper",
-            float_tol=tol,
-            note=note
-            + ". As printed (R = [[c, -s], [s, c]]) (6) does not follow from (4); it follows "
-            "with R^T (the follower's body frame) and the disturbance entering as "
-            "-[d_v, 0] = -R^T B2 d_v",
-        )
-    )
-
-    # (15) from (14): along (3) with u, d_v, d/dt dhat = z1' + l1 xi' ; e' = d' - dhat'.
-    L1 = sc.observer.L1 if sc.observer.L1 is not None else 1.0
-    z1 = ca.SX.sym("z1")
-    ddot = ca.SX.sym("ddot")
-    q1 = L1 * (xf[0] * ca.cos(xf[2]) + xf[1] * ca.sin(xf[2]))
-    l1 = ca.jacobian(q1, xf)
-    z1dot = -ca.mtimes(l1, B2(xf[2], xp=ca) * (q1 + z1) + ca.mtimes(B1(xf[2], rho, xp=ca), u))
-    dhat = z1 + q1
-    dhat_dot = z1dot + ca.mtimes(l1, xfd)
-    e = dv - dhat
-    edot_true = ddot - dhat_dot
-    edot_15 = ddot - ca.mtimes(l1, B2(xf[2], xp=ca)) * e
-    g15 = 1.0 + abs(L1)
-    tol15 = tol * g15 * g15  # round-off grows with the gain (inf, not OverflowError)
-    f15 = ca.Function(
-        "f15", [xf, u, dv, z1, ddot], [edot_true - edot_15, ca.mtimes(l1, B2(xf[2], xp=ca))]
-    )
-    w15 = 0.0
-    gain_dev = 0.0
-    for z in pts:
-        r_, g_ = f15(z[0:3], z[3:5], z[5], z[6], z[7])
-        w15 = max(w15, abs(float(r_)))
-        gain_dev = max(gain_dev, abs(float(g_) - L1))
-    out.append(
-        _make_check(
-            id="consistency.eq15",
-            reference="(14)-(17)",
-            statement="(15) follows from (14), (16) along (3) (AD), and l1 B2 = L1 for every xi",
-            relation="max residual <= 1e-12 (1 + L1)^2",
-            lhs=max(w15, gain_dev),
-            rhs=tol15,
-            margin=tol15 - max(w15, gain_dev),
-            strict=False,
-            source="paper",
-            float_tol=tol15,
-            note=f"residual {w15:.1e}; |l1 B2 - L1| {gain_dev:.1e}",
-        )
-    )
-
-    # (20) from (19): d/dt dhat = z2' + l2 xi' ; e_d' = W d - dhat'.
-    if sc.observer.frequencies:  # the observer's own exosystem (18)
-        freqs = sc.observer.frequencies
-        Cv = np.asarray(sc.observer.C)
-        obs = design_observer(sc.observer)
-        Lg = np.asarray(obs.L, dtype=float)
-    else:
-        freqs = (1.0,)
-        Cv = np.array([1.0, 0.0])
-        Lg = np.array([1.0, 0.5])
-    n = 2 * len(freqs)
-    W = ca.DM(exosystem_W(freqs))
-    Cm = ca.DM(Cv.reshape(1, -1))
-    Lc = ca.DM(np.asarray(Lg).reshape(-1, 1))
-    z2 = ca.SX.sym("z2", n)
-    d = ca.SX.sym("d", n)
-    q2 = Lc * (xf[0] * ca.cos(xf[2]) + xf[1] * ca.sin(xf[2]))
-    l2 = ca.jacobian(q2, xf)
-    b2 = B2(xf[2], xp=ca)
-    z2dot = (
-        ca.mtimes(W - ca.mtimes(ca.mtimes(l2, b2), Cm), z2)
-        + ca.mtimes(W, q2)
-        - ca.mtimes(l2, b2 * ca.mtimes(Cm, q2) + ca.mtimes(B1(xf[2], rho, xp=ca), u))
-    )
-    dhat2 = z2 + q2
-    xfd2 = follower_rhs(xf, u, ca.mtimes(Cm, d), rho, xp=ca)
-    dhat2_dot = z2dot + ca.mtimes(l2, xfd2)
-    ed = d - dhat2
-    edot_true2 = ca.mtimes(W, d) - dhat2_dot
-    edot_20 = ca.mtimes(W - ca.mtimes(ca.mtimes(l2, b2), Cm), ed)
-    edot_22 = ca.mtimes(W - ca.mtimes(Lc, Cm), ed)
-    f20 = ca.Function("f20", [xf, u, z2, d], [edot_true2 - edot_20, edot_true2 - edot_22])
-    w20 = w22 = 0.0
-    for _ in range(40):
-        z = rng.uniform(-1, 1, 5 + 2 * n)
-        r20, r22 = f20(z[0:3], z[3:5], z[5 : 5 + n], z[5 + n : 5 + 2 * n])
-        w20 = max(w20, float(ca.norm_inf(r20)))
-        w22 = max(w22, float(ca.norm_inf(r22)))
-    worst = max(w20, w22)
-    # round-off of the AD residual scales with the gain and the frequencies
-    g20 = 1.0 + float(np.max(np.abs(Lg)))
-    tol20 = tol * g20 * g20 * (1.0 + max(freqs))  # inf, not OverflowError, at extremes
-    out.append(
-        _make_check(
-            id="consistency.eq20",
-            reference="(18)-(22)",
-            statement="(20) and (22) follow from (19), (21) along (3) with d_v = C d (AD)"
-            + (
-                ""
-                if sc.observer.frequencies
-                else " (checked on a generic 1-frequency exosystem: this design uses "
-                f"{sc.observer.type.title})"
-            ),
-            relation="max residual <= 1e-12 (1 + |L|)^2 (1 + max c)",
-            lhs=worst,
-            rhs=tol20,
-            margin=tol20 - worst,
-            strict=False,
-            source="paper",
-            float_tol=tol20,
-            note=f"residual (20): {w20:.1e}; (22): {w22:.1e}",
-        )
-    )
-
-    # matched disturbance
-    th = ca.SX.sym("th")
-    dd = ca.SX.sym("dd")
-    fm = ca.Function(
-        "m", [th, dd], [ca.mtimes(B1(th, rho, xp=ca), ca.vertcat(dd, 0)) - B2(th, xp=ca) * dd]
-    )
-    wm = max(float(ca.norm_inf(fm(t, s))) for t, s in rng.uniform(-4, 4, (20, 2)))
-    out.append(
-        _make_check(
-            id="consistency.matched",
-            reference="(3), (30)",
-            statement="the disturbance is matched: B1(theta) [d, 0]^T = B2(theta) d, so (30) cancels it",
-            relation="max residual <= 1e-12",
-            lhs=wm,
-            rhs=tol,
-            margin=tol - wm,
-            strict=False,
-            source="paper",
-            float_tol=tol,
-        )
-    )
-    return out

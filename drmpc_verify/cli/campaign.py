@@ -76,9 +76,10 @@ def run(args: argparse.Namespace) -> int:
     from drmpc_verify.jsonio import dumps
 
     parallel = executor_options(args)
-    from drmpc_verify._extras import check
+    from drmpc_verify._extras import check, check_sim
 
     check("drmpc-verify campaign", "pyarrow")
+    check_sim("drmpc-verify campaign")
     if args.executor == "dask":
         check("drmpc-verify campaign --executor dask", "distributed")
     if args.workers is not None:

@@ -106,6 +106,10 @@ def run(args: argparse.Namespace) -> int:
     if not args.property:
         raise OptionError("--property", None, claim_names())
     claim = get_claim(args.property)
+    if claim.kind != "analytic":  # the analytic claims need no closed loop
+        from drmpc_verify._extras import check_sim
+
+        check_sim(f"drmpc-verify falsify --property {claim.name}")
     if args.budget < 1:
         raise OptionError("--budget", args.budget, "an integer >= 1")
     if args.shrink_budget is not None and args.shrink_budget < 0:

@@ -114,6 +114,18 @@ def _show_warning(
     print(text if text.startswith("warning:") else f"warning: {text}", file=sys.stderr)
 
 
+def _missing_extra(exc: BaseException, args: argparse.Namespace) -> DrmpcError | None:
+    """The one-line install instruction for a ``ModuleNotFoundError`` of a module an extra
+    brings (:data:`drmpc_verify._extras.EXTRAS`), else ``None``."""
+    from drmpc_verify._extras import EXTRAS
+    from drmpc_verify.errors import MissingExtraError
+
+    top = (getattr(exc, "name", None) or "").split(".")[0]
+    if not isinstance(exc, ModuleNotFoundError) or top not in EXTRAS:
+        return None
+    return MissingExtraError(f"drmpc-verify {args.command}", top, EXTRAS[top])
+
+
 def _run(args: argparse.Namespace) -> int:
     import warnings
 
@@ -139,6 +151,9 @@ def _run(args: argparse.Namespace) -> int:
             os.dup2(devnull.fileno(), sys.stdout.fileno())
         return 1
     except Exception as exc:  # noqa: BLE001 - a bug: one line, traceback on request
+        missing = _missing_extra(exc, args)
+        if missing is not None:  # an extra's module imported where no check asked first
+            return report_error(missing)
         if os.environ.get(TRACEBACK_ENV):
             raise
         print(

@@ -124,6 +124,9 @@ def _validate(args: argparse.Namespace) -> tuple[Any, Path | None, dict[str, Any
     if not args.effect2:
         check_output_file(_failing_path(args, sc), "--failing", suffixes=(".toml",))
     search = executor_options(args)
+    from drmpc_verify._extras import check_sim
+
+    check_sim("drmpc-verify margins")
     duration = args.duration if args.duration is not None else 20.0
     steps_for(sc, duration)  # validated before anything runs
     search.update(

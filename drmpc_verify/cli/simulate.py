@@ -146,6 +146,9 @@ def run_simulate(args: argparse.Namespace) -> int:
 
     try:
         v = _validate(args)
+        from drmpc_verify._extras import check_sim
+
+        check_sim("drmpc-verify simulate")
         from drmpc_verify.sim import simulate
 
         bar = Progress("simulate", enabled=not args.quiet)

@@ -36,6 +36,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 import shutil
 import tempfile
 import time
@@ -118,6 +119,7 @@ REPORT_MODULES = (
     "matplotlib",
     "cvxpy",
     "hypothesis",
+    "casadi",
 )
 
 #: Simulated seconds per closed-loop run in quick mode.
@@ -623,10 +625,28 @@ def fmt(x: Any, digits: int = 4) -> str:
     return f"{xf:.{max(digits - 1, 1)}e}"
 
 
-def md_escape(text: str) -> str:
-    """Escape Markdown emphasis (``_``, ``*``) and ``|`` outside backtick code spans.
+def _md_escape_text(s: str) -> str:
+    return s.replace("\\", "\\\\").replace("_", "\\_").replace("*", "\\*").replace("|", "\\|")
 
-    Formulas such as ``p_rf(t_{k+1})`` then render as written instead of in italics.
+
+def _md_escape_outside_math(s: str) -> str:
+    """:func:`_md_escape_text` outside ``$...$`` spans (TeX the HTML export typesets; the
+    Markdown renderer keeps math verbatim, so escapes inside it would reach the TeX)."""
+    pieces = _MATH_SPAN.split(s)
+    return "".join(p if i % 2 else _md_escape_text(p) for i, p in enumerate(pieces))
+
+
+#: A ``$...$`` span (the inline-math rule of :mod:`drmpc_verify.report.html`: no space inside
+#: the delimiters, so ``US$ 5`` is text; ``<`` is allowed, the HTML has it as ``&lt;``).
+_MATH_SPAN = re.compile(r"(?<![\\$\w])(\$(?!\s)[^$\n]+?(?<!\s)\$)(?![\w$])")
+
+
+def md_escape(text: str) -> str:
+    """Escape Markdown emphasis (``_``, ``*``) and ``|`` outside backtick code spans and
+    ``$...$`` formulas.
+
+    Formulas such as ``p_rf(t_{k+1})`` then render as written instead of in italics, and
+    ``$\\sup_t \\Vert e^{At}\\Vert$`` reaches the typesetting intact.
 
     Parameters
     ----------
@@ -636,18 +656,12 @@ def md_escape(text: str) -> str:
     Returns
     -------
     str
-        With backslashes, ``_``, ``*`` and ``|`` escaped outside code spans, ``|`` inside them,
-        and an unbalanced backtick escaped.
+        With backslashes, ``_``, ``*`` and ``|`` escaped outside code spans and formulas, ``|``
+        inside code spans, and an unbalanced backtick escaped.
     """
     parts = str(text).split("`")
     for i in range(0, len(parts), 2):  # even parts are outside code spans
-        parts[i] = (
-            parts[i]
-            .replace("\\", "\\\\")
-            .replace("_", "\\_")
-            .replace("*", "\\*")
-            .replace("|", "\\|")
-        )
+        parts[i] = _md_escape_outside_math(parts[i])
     if len(parts) % 2 == 0:  # unbalanced backtick: escape it too
         return "\\`".join(parts)
     out = []

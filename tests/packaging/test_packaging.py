@@ -122,3 +122,53 @@ def test_wheel_reports_outside_the_repository(wheel, tmp_path):
     ]
     props = (work / "R" / "properties.html").read_text(encoding="utf-8")
     assert "No stored counterexample" not in props  # the shipped counterexamples were replayed
+
+
+#: The installed size the core must stay within (issue 14), in MB of ``site-packages``.
+CORE_BUDGET_MB = 400.0
+
+
+@pytest.mark.slow
+def test_core_wheel_certifies_in_a_fresh_venv_within_budget(wheel, tmp_path):
+    """``pip install <wheel>`` into a venv that sees nothing of this machine's packages (the
+    dependencies come from the package index; pip's cache helps): ``certify`` gives the same
+    verdicts as here, ``simulate`` names the ``sim`` extra, CasADi is absent, and the install
+    stays within the budget.  ``benchmarks/bench_install.py`` records the figures."""
+    from drmpc_verify.certify.certificate import certify
+    from drmpc_verify.scenario import preset
+
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    py = venv / "bin" / "python"
+    env = _clean_env()
+    subprocess.run(
+        [str(py), "-m", "pip", "install", "-q", str(wheel)], check=True, env=env, timeout=1800
+    )
+    work = tmp_path / "empty"
+    work.mkdir()
+
+    def run(*argv: str) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [str(venv / "bin" / "drmpc-verify"), *argv],
+            cwd=work,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+
+    probe = "import importlib.util as u; print(u.find_spec('casadi') is None)"
+    absent = subprocess.run([str(py), "-c", probe], capture_output=True, text=True, env=env)
+    assert absent.stdout.strip() == "True", "casadi was installed with the core"
+    r = run("certify", "--preset", "paper-dob19", "--format", "json")
+    assert r.returncode == 0, r.stderr[-2000:]
+    got, want = json.loads(r.stdout), certify(preset("paper-dob19")).to_dict()
+    assert [(c["id"], c["verdict"]) for c in got["conditions"]] == [
+        (c["id"], c["verdict"]) for c in want["conditions"]
+    ]
+    s = run("simulate", "--preset", "paper-dob19", "--duration", "1")
+    assert s.returncode == 2 and 'pip install "drmpc_verify[sim]"' in s.stderr, s.stderr
+    site = next((venv / "lib").glob("python*/site-packages"))
+    mb = sum(f.stat().st_size for f in site.rglob("*") if f.is_file() and not f.is_symlink()) / 1e6
+    assert mb <= CORE_BUDGET_MB, f"core install {mb:.0f} MB > {CORE_BUDGET_MB:.0f} MB"
+    assert list(work.iterdir()) == []
