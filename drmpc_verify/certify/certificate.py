@@ -238,7 +238,9 @@ def _intervals(xs: list[list[float]]) -> str:
     return " ∪ ".join(f"[{a:.6g}, {b:.6g}]" for a, b in xs)
 
 
-_MARK = {"holds": "✅ holds", "fails": "❌ fails", "inconclusive": "❔ inconclusive"}
+#: Verdict words of the Markdown tables: words, not emoji (which render as empty boxes without an
+#: emoji font); ``fails`` in bold and ``inconclusive`` in italics so that they stand out.
+_MARK = {"holds": "holds", "fails": "**fails**", "inconclusive": "*inconclusive*"}
 
 
 def render_markdown(d: dict[str, Any]) -> str:
@@ -247,7 +249,7 @@ def render_markdown(d: dict[str, Any]) -> str:
     lines = [
         f"# Feasibility certificate: `{sc['name']}`",
         "",
-        f"**Verdict: {_MARK[d['verdict']]}** — {d['counts']['holds']} hold, "
+        f"**Verdict: {d['verdict']}** — {d['counts']['holds']} hold, "
         f"{d['counts']['fails']} fail, {d['counts']['inconclusive']} inconclusive.",
         "",
         f"- Reading: tightening = `{d['reading']['tightening']}` (ambiguity B), "

@@ -207,7 +207,7 @@ class DesignResult:
     def to_markdown(self) -> str:
         """Short human-readable report."""
         d = self.design
-        ok = "✅ certified" if self.success else "❌ no certified design"
+        ok = "certified" if self.success else "no certified design"
         lines = [
             f"# Design: `{self.scenario.name}`",
             "",

@@ -476,3 +476,27 @@ def test_math_is_rendered_at_build_time():
     assert "data:image/svg+xml;base64," in out
     assert "US$ 5" in out and "<pre>$x$</pre>" in out
     assert "tex-unrendered" in _typeset_math("<p>$\\nosuchcommand{x}$</p>")
+
+
+@pytest.mark.slow
+def test_condition_tables_show_the_relations_typeset(quick_build):
+    """The certificate report's condition tables: every cell of the relation column is a
+    formula rendered at build time (an SVG picture), and no raw TeX (``^{``, ``\\sup``) is left
+    in any table of the page."""
+    build, _ = quick_build
+    html = build.report("certificate").html.read_text(encoding="utf-8")
+    part = html[html.find("Condition tables") : html.find("The admissible (varrho, eps) region")]
+    tables = re.findall(r"<table.*?</table>", part, re.S)
+    assert tables, "no condition table"
+    n = 0
+    for t in tables:
+        head = re.findall(r"<th[^>]*>(.*?)</th>", t, re.S)
+        col = head.index("relation")
+        for row in re.findall(r"<tr>(.*?)</tr>", t, re.S)[1:]:
+            cell = re.findall(r"<td[^>]*>(.*?)</td>", row, re.S)[col]
+            assert cell.startswith('<img class="math"') and "svg+xml;base64," in cell, cell[:200]
+            n += 1
+    assert n >= 40
+    for t in re.findall(r"<table.*?</table>", html, re.S):
+        shown = re.sub(r"<img[^>]*>", "", t)  # the pictures' alt text holds the TeX
+        assert "^{" not in shown and "\\sup" not in shown and "\\Vert" not in shown, shown[:300]

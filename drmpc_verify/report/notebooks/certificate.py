@@ -41,6 +41,7 @@ from scipy.interpolate import RegularGridInterpolator
 
 from drmpc_verify.certify.certificate import certify
 from drmpc_verify.certify.conditions import analyse
+from drmpc_verify.certify.tex import relation_math
 from drmpc_verify.report.build import emit_summary, fmt, md, md_table
 from drmpc_verify.report.notebook_support import start_notebook
 from drmpc_verify.scenario import LAMBDA_R_READINGS, TIGHTENINGS, Reading
@@ -156,7 +157,8 @@ for name, sc in SCENARIOS.items():
 # %% [markdown]
 # ## Condition tables
 #
-# For each scenario and reading: the value (`lhs`), the bound (`rhs`), the margin with its
+# For each scenario and reading: the relation checked (typeset; the certificate's plain-text
+# `relation` says the same), the value (`lhs`), the bound (`rhs`), the margin with its
 # guaranteed enclosure, the verdict and the paper reference.  *source* `proof` marks an
 # obligation that the paper's proofs use without stating it; `claim` marks Remark 2.
 
@@ -171,7 +173,7 @@ for name, certs in CERTS.items():
                 [
                     f"`{x['id']}`",
                     x["reference"],
-                    x["relation"],
+                    relation_math(x),
                     fmt(x["lhs"], 6),
                     fmt(x["rhs"], 6),
                     f"{fmt(x['margin'], 4)} [{fmt(x['margin_lower'], 4)}, "
@@ -209,6 +211,7 @@ for name, certs in CERTS.items():
             [
                 f"`{x['id']}`",
                 x["statement"],
+                relation_math(x),
                 fmt(x["lhs"], 6),
                 fmt(x["rhs"], 6),
                 MARK[x["verdict"]],
@@ -219,7 +222,9 @@ for name, certs in CERTS.items():
         display(
             md(
                 f"#### `{name}`: printed numbers (informational, not in the verdict)\n\n"
-                + md_table(["id", "statement", "value", "tolerance", "verdict", "note"], rows)
+                + md_table(
+                    ["id", "statement", "relation", "value", "tolerance", "verdict", "note"], rows
+                )
             )
         )
 
@@ -260,7 +265,7 @@ def margin_grid(sc, rd, vs, es):
             an = analyse(sc, reading=rd, varrho=float(v), eps=float(e))
             for c in an.conditions:
                 if not c.depends_on:
-                    if c.verdict != "holds":
+                    if c.verdict != "holds" and c.in_verdict:
                         static_fail.add(c.id)
                     continue
                 marg.setdefault(c.id, np.full((len(vs), len(es)), np.nan))[i, j] = c.margin
@@ -362,7 +367,9 @@ def region(sc, rd, ax, witness, eps_paper, v_hi, cert):
     v_range = (0.0, 1.4 * max(v_w, v_hi, 0.005))
     e_range = (e_lo - 0.002, e_hi + 0.002)
     meta = {c.id: c.source for c in cert.conditions}
-    static_fail = sorted(c.id for c in cert.conditions if not c.depends_on and c.verdict != "holds")
+    static_fail = sorted(
+        c.id for c in cert.conditions if not c.depends_on and c.verdict != "holds" and c.in_verdict
+    )
     if HAVE_DESIGN_MAP:
         fv, fe, grids, source, mismatch = map_grids(sc, rd, v_range, e_range, witness)
     else:
@@ -552,7 +559,7 @@ for name, certs in CERTS.items():
             x.id
             for c in certs.values()
             for x in c.conditions
-            if not x.depends_on and x.verdict != "holds"
+            if not x.depends_on and x.verdict != "holds" and x.in_verdict
         }
     )
     static_all[name] = statics
