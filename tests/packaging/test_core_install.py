@@ -21,7 +21,7 @@ import pytest
 from drmpc_verify.certify.certificate import certify
 from drmpc_verify.scenario import preset
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 BLOCKER = """
 import importlib.abc
