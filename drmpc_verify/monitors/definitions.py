@@ -24,7 +24,7 @@ from drmpc_verify.monitors.bounds import (
     dob19_transient_bound,
     rate_sup_upper,
 )
-from drmpc_verify.monitors.registry import Inequality, register, register_table
+from drmpc_verify.monitors.registry import Inequality, Sides, register, register_table
 
 if TYPE_CHECKING:
     from drmpc_verify.monitors.context import MonitorContext
@@ -338,87 +338,98 @@ register_table(
 )
 
 
-@register("observer.bounds")
-def _observer_bounds(c: MonitorContext) -> list[MonitorTrace]:
-    """DOB (14): the ISS bound of (15); DOB (19): the transient bounds of (22)/(32)."""
+def _edv_tol(c: MonitorContext, bound: Any) -> Any:
+    """The observer monitors' tolerance on a bound of ``|e_dv|``."""
+    return c.tol.edv_atol + c.tol.edv_rtol * bound
+
+
+def _iss_15(c: MonitorContext) -> Sides | None:
+    """DOB (14): (15) is ISS in ``d_v'``; the bound is monotone in ``t`` between ``|e0|`` and
+    ``D/L1``, so its max over a step is at an end."""
+    obs = _observer_design(c.sc.observer) if c.K else None
+    D = rate_sup_upper(c.sc)
+    if obs is None or not obs.type.applies("theorem1.1") or D is None:
+        return None
+    t0, e0 = float(c.t[0]), float(c.run.e_dv[0])
+    b = np.maximum(
+        obs.type.error_bound(obs, c.t - t0, e0, D),
+        obs.type.error_bound(obs, c.t + c.sc.horizon.delta - t0, e0, D),
+    )
+    return c.run.max_edv[: c.K], b, _edv_tol(c, b)
+
+
+def _exosystem_start(c: MonitorContext) -> tuple[Any, float] | None:
+    """DOB (19) (Theorem 1 (2)): its design and ``||e_d(t0)|| = ||d(t0)||`` (``dhat(t0) = 0``
+    by Algorithm 1), None for another observer or a disturbance without exosystem state."""
     from drmpc_verify.paper.observers import exosystem_state
 
-    sc, run, t = c.sc, c.run, c.t
-    atol, rtol = c.tol.edv_atol, c.tol.edv_rtol
-    out: list[MonitorTrace] = []
-    if c.K == 0:
-        return out
-    obs = _observer_design(sc.observer)
-    t0 = float(t[0])
-    delta = sc.horizon.delta
-    e0 = float(run.e_dv[0])
-    max_edv = run.max_edv[: c.K]
-    if obs.type.applies("theorem1.1"):  # DOB (14): (15) is ISS in d_v'
-        D = rate_sup_upper(sc)
-        if D is None:
-            return out
-        # the bound is monotone in t between |e0| and D/L1: its max over a step is at an end
-        b = np.maximum(
-            obs.type.error_bound(obs, t - t0, e0, D),
-            obs.type.error_bound(obs, t + delta - t0, e0, D),
-        )
-        out.append(
-            c.trace(
-                "observer.iss_15",
-                reference="(15), Proposition 1",
-                kind="theorem",
-                statement="max |e_dv| over each step <= max over the step of e^{-L1 t}|e_dv(t0)| + "
-                "sup|d'|/L1 (1 - e^{-L1 t})",
-                at="now",
-                lhs=max_edv,
-                rhs=b,
-                tol=atol + rtol * b,
-                note=f"sup|d'| <= {D!r} from the disturbance class",
-            )
-        )
-        return out
-    d0 = exosystem_state(sc.disturbance, sc.observer.frequencies, sc.observer.C, t0)
-    if d0 is None:
-        return out
-    A = obs.A_err
-    C = np.asarray(obs.C, dtype=float)
-    ed0 = float(np.linalg.norm(d0))  # e_d(t0) = d(t0): dhat(t0) = 0 by Algorithm 1
-    sub = 8
-    grid = (t - t0)[:, None] + delta * np.linspace(0.0, 1.0, sub + 1)[None, :]
+    obs = _observer_design(c.sc.observer) if c.K else None
+    if obs is None or obs.type.applies("theorem1.1"):
+        return None
+    sc = c.sc
+    d0 = exosystem_state(sc.disturbance, sc.observer.frequencies, sc.observer.C, float(c.t[0]))
+    return None if d0 is None else (obs, float(np.linalg.norm(d0)))
+
+
+def _bound_32(c: MonitorContext) -> Sides | None:
+    """(22), (32): the exact transient norm on a grid of each step, plus what the grid may
+    miss of the sup (at most h/2 max |d/dt bound|, with a margin)."""
+    start = _exosystem_start(c)
+    if start is None:
+        return None
+    obs, ed0 = start
+    A, C = obs.A_err, np.asarray(obs.C, dtype=float)
+    delta, sub = c.sc.horizon.delta, 8
+    grid = (c.t - float(c.t[0]))[:, None] + delta * np.linspace(0.0, 1.0, sub + 1)[None, :]
     vals = dob19_transient_bound(grid.reshape(-1), A, C, ed0).reshape(grid.shape)
     dvals = dob19_transient_bound(
         grid.reshape(-1), A, (C.reshape(1, -1) @ A).reshape(-1), ed0
     ).reshape(grid.shape)
-    # sup over the step >= grid max; the grid may miss the sup by at most h/2 max|d/dt bound|
     slack = 0.5 * (delta / sub) * dvals.max(axis=1) * 1.5
-    out.append(
-        c.trace(
+    return c.run.max_edv[: c.K], vals.max(axis=1) + slack, _edv_tol(c, vals.max(axis=1) + slack)
+
+
+def _bound_32_certified(c: MonitorContext) -> Sides | None:
+    """(32) with the certified peak of ``||e^{(W-LC)t}||``."""
+    start = _exosystem_start(c)
+    if start is None:
+        return None
+    obs, ed0 = start
+    bound = float(np.linalg.norm(np.asarray(obs.C, dtype=float))) * _certified_peak(obs.A_err) * ed0
+    return c.run.max_edv[: c.K], bound, _edv_tol(c, bound)
+
+
+register_table(
+    [
+        Inequality(
+            "observer.iss_15",
+            "(15), Proposition 1",
+            "theorem",
+            "max |e_dv| over each step <= max over the step of e^{-L1 t}|e_dv(t0)| + "
+            "sup|d'|/L1 (1 - e^{-L1 t})",
+            "now",
+            _iss_15,
+            note=lambda c: f"sup|d'| <= {rate_sup_upper(c.sc)!r} from the disturbance class",
+        ),
+        Inequality(
             "observer.bound_32",
-            reference="(22), (32)",
-            kind="theorem",
-            statement="max |e_dv| over each step <= max over the step of ||C e^{(W-LC)t}|| ||e_d(t0)||",
-            at="now",
-            lhs=max_edv,
-            rhs=vals.max(axis=1) + slack,
-            tol=atol + rtol * (vals.max(axis=1) + slack),
+            "(22), (32)",
+            "theorem",
+            "max |e_dv| over each step <= max over the step of ||C e^{(W-LC)t}|| ||e_d(t0)||",
+            "now",
+            _bound_32,
             note="e_d(t0) = d(t0) (z2(t0) = -q2(xi_f(t0)), Algorithm 1)",
-        )
-    )
-    bound = float(np.linalg.norm(C)) * _certified_peak(A) * ed0
-    out.append(
-        c.trace(
+        ),
+        Inequality(
             "observer.bound_32_certified",
-            reference="(32), Theorem 1 (2)",
-            kind="theorem",
-            statement="max |e_dv| over each step <= ||C|| sup_t ||e^{(W-LC)t}|| ||e_d(t0)|| "
-            "(certified peak)",
-            at="now",
-            lhs=max_edv,
-            rhs=bound,
-            tol=atol + rtol * bound,
-        )
-    )
-    return out
+            "(32), Theorem 1 (2)",
+            "theorem",
+            "max |e_dv| over each step <= ||C|| sup_t ||e^{(W-LC)t}|| ||e_d(t0)|| (certified peak)",
+            "now",
+            _bound_32_certified,
+        ),
+    ]
+)
 
 
 register_table(

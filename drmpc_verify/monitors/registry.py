@@ -101,7 +101,8 @@ class Inequality:
         one its kind is ``"stronger"`` (empty: every reading).
     names_q : bool
         The statement ends with the reading of ``q`` in (44)-(49).
-    note : str
+    note : str or callable
+        A note, or ``note(c)`` for one that depends on the run.
     strict : bool
     """
 
@@ -113,7 +114,7 @@ class Inequality:
     sides: Callable[[MonitorContext], Sides | None]
     applies: tuple[str, ...] = ()
     names_q: bool = False
-    note: str = ""
+    note: str | Callable[[MonitorContext], str] = ""
     strict: bool = False
 
     def __call__(self, c: MonitorContext) -> MonitorTrace | None:
@@ -134,7 +135,7 @@ class Inequality:
             rhs=rhs,
             tol=tol,
             strict=self.strict,
-            note=self.note,
+            note=self.note if isinstance(self.note, str) else self.note(c),
         )
 
 
