@@ -11,7 +11,7 @@ import contextlib
 import json
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -99,18 +99,14 @@ def run_campaign(
     Notes
     -----
     Corrupt task records (empty, truncated, not JSON, another schema) are reported on
-    ``stream`` (default stderr) and in :attr:`CampaignRun.corrupt`, and re-run.
-
-    Each record is written atomically to ``directory/tasks/<id>.json`` as its task
-    finishes, so an interrupted campaign loses only the tasks in flight, and running it
-    again on the same directory runs only what is missing.
+    ``stream`` and in :attr:`CampaignRun.corrupt`, and re-run.  Each record is written
+    atomically to ``directory/tasks/<id>.json`` as its task finishes, so an interrupted
+    campaign loses only the tasks in flight, and running it again on the same directory
+    runs only what is missing.
     """
     _check_run_options(executor, scheduler, workers)
     tasks = campaign.tasks()
-    d = Path(directory)
-    if d.exists() and not d.is_dir():
-        raise ScenarioError("-o", str(d), "a directory (a file of that name exists)")
-    replace = _check_same_campaign(campaign, d, force)  # before anything is written
+    d, replace = _check_directory(campaign, directory, force)  # before anything is written
     t_start = time.monotonic()
     client = _connect_and_create(d, scheduler)
     with _DirLock(d), contextlib.ExitStack() as stack:
@@ -122,11 +118,7 @@ def run_campaign(
             _warn_corrupt(campaign, d, corrupt, stream)
         todo = _todo(campaign, tasks, existing)
         rec = _Recorder(tdir, _Progress(campaign.name, len(tasks), len(existing), progress, stream))
-        try:
-            if todo:
-                _dispatch(executor, todo, workers or default_workers(), client, rec)
-        finally:
-            rec.progress.close()
+        _dispatch(executor, todo, workers, client, rec)
         results = load_campaign(d)
         write_outputs(results)
     return CampaignRun(
@@ -260,6 +252,15 @@ def _check_same_campaign(c: Campaign, d: Path, force: bool) -> bool:
     )
 
 
+def _check_directory(campaign: Campaign, directory: str | Path, force: bool) -> tuple[Path, bool]:
+    """The output directory (not a file) and whether it holds another campaign that ``force``
+    replaces (refused without it: :func:`_check_same_campaign`)."""
+    d = Path(directory)
+    if d.exists() and not d.is_dir():
+        raise ScenarioError("-o", str(d), "a directory (a file of that name exists)")
+    return d, _check_same_campaign(campaign, d, force)
+
+
 def _connect_and_create(d: Path, scheduler: str | None) -> Any:
     """The Dask client of ``scheduler`` (if given; before anything is written), then the
     directory ``d`` created; returns the client (``None`` without a scheduler)."""
@@ -367,19 +368,22 @@ class _Recorder:
 
 
 def _dispatch(
-    executor: str,
-    todo: list[dict[str, Any]],
-    n: int,
-    client: Any,
-    on_record: Callable[[dict[str, Any]], None],
+    executor: str, todo: list[dict[str, Any]], workers: int | None, client: Any, rec: _Recorder
 ) -> None:
-    """Run the payloads on the executor (``local``, ``dask`` or ``inline``)."""
-    if executor == "local":
-        _run_local(todo, n, on_record)
-    elif executor == "dask":
-        _run_dask(todo, n, client, on_record)
-    else:
-        _run_inline(todo, on_record)
+    """Run the payloads on the executor (``local``, ``dask`` or ``inline``; ``workers``
+    processes, default the usable cores), then close the progress line."""
+    n = workers or default_workers()
+    try:
+        if not todo:
+            return
+        if executor == "local":
+            _run_local(todo, n, rec)
+        elif executor == "dask":
+            _run_dask(todo, n, client, rec)
+        else:
+            _run_inline(todo, rec)
+    finally:
+        rec.progress.close()
 
 
 def _write_manifest(c: Campaign, tasks: Sequence[TaskSpec], d: Path) -> None:

@@ -108,6 +108,40 @@ def flat_row(rec: Mapping[str, Any]) -> dict[str, Any]:
     return row
 
 
+def _per_monitor(ok: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per monitor over the completed records: runs, holds / fails / inconclusive, the fraction
+    held and the worst run (a failing verdict first, then the smallest worst margin)."""
+    from drmpc_verify.jsonio import decode_float
+
+    mons: dict[str, dict[str, Any]] = {}
+    for r in ok:
+        for mname, m in r["monitors"].items():
+            s = mons.setdefault(
+                mname, {"runs": 0, "holds": 0, "fails": 0, "inconclusive": 0, "worst": None}
+            )
+            s["runs"] += 1
+            v = m.get("verdict")
+            s[v if v in ("holds", "fails") else "inconclusive"] += 1
+            margin = m.get("worst_margin")
+            fm = decode_float(margin)
+            key = (v != "fails", math.inf if fm is None or fm != fm else fm)
+            w = s["worst"]
+            if w is None or key < w["_key"]:
+                s["worst"] = {
+                    "_key": key,
+                    "task_id": r["task_id"],
+                    "verdict": v,
+                    "worst_margin": margin,
+                    "params": r["params"],
+                    "seed": r["seed"],
+                }
+    for s in mons.values():
+        s["held_fraction"] = s["holds"] / s["runs"] if s["runs"] else None
+        if s["worst"] is not None:
+            s["worst"].pop("_key")
+    return mons
+
+
 def summarize(
     records: Sequence[Mapping[str, Any]], total: int | None = None, name: str = ""
 ) -> dict[str, Any]:
@@ -135,36 +169,9 @@ def summarize(
         The summary (``schema`` :data:`SUMMARY_SCHEMA`): counts, verdicts, per-monitor figures,
         failing and failed tasks with their replay files.
     """
-    from drmpc_verify.jsonio import decode_float
-
     total = len(records) if total is None else total
     ok = [r for r in records if r["status"] == "ok"]
-    mons: dict[str, dict[str, Any]] = {}
-    for r in ok:
-        for mname, m in r["monitors"].items():
-            s = mons.setdefault(
-                mname, {"runs": 0, "holds": 0, "fails": 0, "inconclusive": 0, "worst": None}
-            )
-            s["runs"] += 1
-            v = m.get("verdict")
-            s[v if v in ("holds", "fails") else "inconclusive"] += 1
-            margin = m.get("worst_margin")
-            fm = decode_float(margin)
-            key = (v != "fails", math.inf if fm is None or fm != fm else fm)
-            w = s["worst"]
-            if w is None or key < w["_key"]:
-                s["worst"] = {
-                    "_key": key,
-                    "task_id": r["task_id"],
-                    "verdict": v,
-                    "worst_margin": margin,
-                    "params": r["params"],
-                    "seed": r["seed"],
-                }
-    for s in mons.values():
-        s["held_fraction"] = s["holds"] / s["runs"] if s["runs"] else None
-        if s["worst"] is not None:
-            s["worst"].pop("_key")
+    mons = _per_monitor(ok)
     failing = [r for r in ok if r.get("verdict") == "fails"]
     return {
         "schema": SUMMARY_SCHEMA,
