@@ -218,69 +218,25 @@ def _ball(lo: float, hi: float):
 
 def _make_check(
     *,
-    id: str,
-    reference: str,
-    statement: str,
-    relation: str,
     lhs: Any,
     rhs: Any,
     margin: Any,
-    strict: bool,
-    source: str,
     depends_on: Sequence[str] = (),
     note: str = "",
     float_tol: float | None = None,
+    **text: Any,
 ) -> ConditionCheck:
-    """Build a check from arb ``lhs``, ``rhs``, ``margin`` (floats accepted).
+    """Build a check from arb ``lhs``, ``rhs``, ``margin`` (floats accepted); ``text`` is the
+    condition's ``id``, ``reference``, ``statement``, ``relation``, ``strict`` and ``source``
+    (the fields of :class:`_Cond`, whose :meth:`_Cond.check` this is).
 
     With ``float_tol`` the check is a floating-point one (``method = "float"``): the margin
     is a float value, not an enclosure (``[-inf, inf]`` is recorded), and the verdict is
     :func:`float_verdict`.  Without it, float arguments are taken as exact numbers (only
     right for numbers that are exact, e.g. the scenario's own floats).
     """
-
-    def tb(x: Any) -> tuple[float, float, float]:
-        if isinstance(x, (int, float)):
-            x = float(x)
-            return (x, x, x)
-        return _bounds(x)
-
-    _, lv, _ = tb(lhs)
-    _, rv, _ = tb(rhs)
-    mlo, mv, mhi = tb(margin)
-    sides_finite = math.isfinite(lv) and math.isfinite(rv)
-    scale = max(abs(lv), abs(rv)) if sides_finite else 0.0
-    method, tol = "rigorous", None
-    if float_tol is not None:  # a float value, not an enclosure
-        method, tol = "float", float(float_tol)
-        mlo, mhi = -math.inf, math.inf
-        nm = mv / scale if scale > 0 else mv
-        verdict = float_verdict(mv, float_tol)
-    else:
-        # pessimistic: the lower end of the margin's enclosure, relative to the sides' size
-        nm = (
-            (mlo / scale if scale > 0 else mlo) if sides_finite and math.isfinite(mlo) else math.nan
-        )
-        verdict = verdict_of(mlo, mhi, strict)
-    return ConditionCheck(
-        id=id,
-        reference=reference,
-        statement=statement,
-        relation=relation,
-        lhs=lv,
-        rhs=rv,
-        margin=mv,
-        margin_lower=mlo,
-        margin_upper=mhi,
-        normalized_margin=nm,
-        strict=strict,
-        verdict=verdict,
-        source=source,
-        depends_on=tuple(depends_on),
-        note=note,
-        method=method,
-        float_tol=tol,
-    )
+    cond = _Cond(**text)
+    return cond.check(lhs, rhs, margin, depends_on=depends_on, note=note, float_tol=float_tol)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -317,17 +273,48 @@ class _Cond:
     ) -> ConditionCheck:
         """The record of this condition at arb (or exact float) ``lhs``, ``rhs``, ``margin``;
         ``note`` defaults to the condition's own (see :func:`_make_check`)."""
-        return _make_check(
+
+        def tb(x: Any) -> tuple[float, float, float]:
+            if isinstance(x, (int, float)):
+                x = float(x)
+                return (x, x, x)
+            return _bounds(x)
+
+        _, lv, _ = tb(lhs)
+        _, rv, _ = tb(rhs)
+        mlo, mv, mhi = tb(margin)
+        sides_finite = math.isfinite(lv) and math.isfinite(rv)
+        scale = max(abs(lv), abs(rv)) if sides_finite else 0.0
+        method, tol = "rigorous", None
+        if float_tol is not None:  # a float value, not an enclosure
+            method, tol = "float", float(float_tol)
+            mlo, mhi = -math.inf, math.inf
+            nm = mv / scale if scale > 0 else mv
+            verdict = float_verdict(mv, float_tol)
+        else:
+            # pessimistic: the lower end of the margin's enclosure, relative to the sides' size
+            nm = (
+                (mlo / scale if scale > 0 else mlo)
+                if sides_finite and math.isfinite(mlo)
+                else math.nan
+            )
+            verdict = verdict_of(mlo, mhi, self.strict)
+        return ConditionCheck(
             id=self.id,
             reference=self.reference,
             statement=self.statement,
             relation=self.relation,
-            lhs=lhs,
-            rhs=rhs,
-            margin=margin,
+            lhs=lv,
+            rhs=rv,
+            margin=mv,
+            margin_lower=mlo,
+            margin_upper=mhi,
+            normalized_margin=nm,
             strict=self.strict,
+            verdict=verdict,
             source=self.source,
-            depends_on=depends_on,
+            depends_on=tuple(depends_on),
             note=self.note if note is None else note,
-            float_tol=float_tol,
+            method=method,
+            float_tol=tol,
         )

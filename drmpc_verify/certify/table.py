@@ -360,6 +360,16 @@ def _held_offset(cx, v):
     return cx.delta * cx.D / 2
 
 
+def _held_sides(cx, v, rhs):
+    """``(varrho + delta sup|d_v'|/2, rhs, margin)`` of a repaired Lemma 3 condition (the held
+    mismatch in place of ``varrho delta``); NaN (no verdict) when ``sup|d_v'|`` is unknown."""
+    h = _held_offset(cx, v)
+    if h is None:
+        return cx.ops.nan(), rhs, cx.ops.nan()
+    lhs = v + h
+    return lhs, rhs, rhs - lhs
+
+
 @_condition(
     "lemma3.1_held",
     "Lemma 3 (1), (34)-(36) under held compensation (30)",
@@ -375,13 +385,8 @@ def _held_offset(cx, v):
 def _spec_l31_held(cx, v, e):
     # (34)-(36) with the held mismatch I_held <= delta (varrho + delta D/2) in place of
     # varrho delta: e^{aT} I_held <= r - eps  <=>  varrho + delta D/2 <= e^{-aT}(r - eps)/delta
-    h = _held_offset(cx, v)
     r = _r(cx, v)
-    rhs = cx.ops.exp(-(cx.a * cx.T)) * (r - e) / cx.delta
-    if h is None:
-        return cx.ops.nan(), rhs, cx.ops.nan()
-    lhs = v + h
-    return lhs, rhs, rhs - lhs
+    return _held_sides(cx, v, cx.ops.exp(-(cx.a * cx.T)) * (r - e) / cx.delta)
 
 
 @_condition(
@@ -399,15 +404,10 @@ def _spec_l32_held(cx, v, e):
     # (37)-(40) with the held mismatch: the tail deviation e^{aT} I_held must fit in
     # r T/(s - delta) - r T/s >= r delta/(T - delta) (s = tau - t_k in (delta, T]):
     # varrho + delta D/2 <= e^{-aT} r / (T - delta)
-    h = _held_offset(cx, v)
-    r = _r(cx, v)
     if not (cx.T > cx.delta):  # N = 1: the candidate has no tail, (37)-(40) are vacuous
         return v, v, cx.ops.c(0)
-    rhs = cx.ops.exp(-(cx.a * cx.T)) * r / (cx.T - cx.delta)
-    if h is None:
-        return cx.ops.nan(), rhs, cx.ops.nan()
-    lhs = v + h
-    return lhs, rhs, rhs - lhs
+    r = _r(cx, v)
+    return _held_sides(cx, v, cx.ops.exp(-(cx.a * cx.T)) * r / (cx.T - cx.delta))
 
 
 @_condition(
