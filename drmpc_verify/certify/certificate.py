@@ -36,11 +36,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import dataclass
 from typing import Any
 
 from drmpc_verify.certify.conditions import Analysis, analyse
+from drmpc_verify.jsonio import jsonable_float
 from drmpc_verify.scenario import Reading, Scenario
 
 __all__ = ["SCHEMA_VERSION", "Certificate", "certify"]
@@ -132,7 +132,7 @@ class Certificate:
             "witness_varrho": an.witness_varrho,
             "conflicts": an.conflicts,
             "feasible_eps": an.feasible_eps,
-            "min_normalized_margin": _f(an.min_normalized_margin),
+            "min_normalized_margin": jsonable_float(an.min_normalized_margin),
             "binding_conditions": an.binding_conditions(),
             "counts": counts,
             "verdict": an.verdict,
@@ -157,14 +157,6 @@ class Certificate:
             Same content as the JSON: verdict, readings, the table of conditions, the feasible sets.
         """
         return render_markdown(self.to_dict())
-
-
-def _f(x: float) -> float | str:
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    return x
 
 
 def certify(
