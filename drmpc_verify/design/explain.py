@@ -87,7 +87,7 @@ def _conflicts(
 
     def confirmed(active: set[str]) -> float | None:
         # screening: is there a grid design with every member's margin >= 0?
-        if solver.pb.check(zero, k1s, k2s, prm, active, False, None, axis)[0].any():
+        if solver.pb.bounds(zero, k1s, k2s, prm, active, False, None, axis)["ok"].any():
             return None
         t = level(active, False)
         return t if t < -tol else None

@@ -537,23 +537,13 @@ class _Pb:
                 )
         return {"rho31": rho31, "l31": l31, "rho31h": rho31h, "l31h": l31h, "h": h}
 
-    def check(
-        self,
-        t: Any,
-        k1: Any,
-        k2: Any,
-        prm: Mapping[str, Any],
-        active: set[str] | None,
-        include_eta_ids: bool = False,
-        floors: Mapping[str, float] | None = None,
-        axis: list[dict[str, np.ndarray]] | None = None,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Is there ``(varrho, eps)`` with every active normalized margin ``>= t``?
+    def point_in(self, b: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A point ``(varrho, eps)`` of the box ``b`` of :meth:`bounds` (where ``b["ok"]``).
 
         Returns ``(ok, varrho, eps)``, the point being the middle of the feasible interval
-        (at the largest feasible level the interval is a point).
+        (at the largest feasible level the interval is a point).  ``ok`` alone (is there
+        ``(varrho, eps)`` with every active normalized margin ``>= t``?) is ``b["ok"]``.
         """
-        b = self.bounds(t, k1, k2, prm, active, include_eta_ids, floors, axis)
         vlo, vhi = b["vlo"], b["vhi"]
         if self.v_fixed is not None:
             v = np.full(np.shape(vlo), self.v_fixed)

@@ -87,10 +87,10 @@ class _Solver:
         axis = self.pb.axis_cache(k1, k2)
         lo = np.full(k1.shape, -1.0)
         hi = np.full(k1.shape, 1.0)
-        ok0 = self.pb.check(lo, k1, k2, prm, active, include_eta_ids, floors, axis)[0]
+        ok0 = self.pb.bounds(lo, k1, k2, prm, active, include_eta_ids, floors, axis)["ok"]
         for _ in range(nbis):
             mid = 0.5 * (lo + hi)
-            ok = self.pb.check(mid, k1, k2, prm, active, include_eta_ids, floors, axis)[0]
+            ok = self.pb.bounds(mid, k1, k2, prm, active, include_eta_ids, floors, axis)["ok"]
             lo = np.where(ok, mid, lo)
             hi = np.where(ok, hi, mid)
         return np.where(ok0, lo, -np.inf)
@@ -117,7 +117,7 @@ class _Solver:
         def ok_at(val: np.ndarray) -> np.ndarray:
             p = dict(prm)
             p[name] = val
-            return self.pb.check(t, k1, k2, p, active, include_eta_ids, None, axis)[0]
+            return self.pb.bounds(t, k1, k2, p, active, include_eta_ids, None, axis)["ok"]
 
         L = np.full(k1.shape, math.log(lo))
         H = np.full(k1.shape, math.log(hi))
@@ -226,7 +226,8 @@ class _Solver:
             dist = np.hypot(np.log(pg / pb.P[i]), np.log(qg / pb.Q[i]))
             j = int(np.argmin(np.where(good, dist, np.inf))) if good.any() else int(np.argmin(dist))
             P[i], Q[i] = float(pg[j]), float(qg[j])
-        _, v, e = pb.check(np.array([tt]), a1, a2, prm, active, include_eta_ids, floors, axis)
+        b = pb.bounds(np.array([tt]), a1, a2, prm, active, include_eta_ids, floors, axis)
+        _, v, e = pb.point_in(b)
         return _Sol(
             t=float(t),
             k1=k1,
