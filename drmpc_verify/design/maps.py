@@ -404,11 +404,8 @@ def peak_map(
     scales : sequence of float, optional
         Pole-scaling factors (default 25 factors from 1/8 to 8, geometric); scale 1 is the mean
         ``|pole|`` of the scenario's poles.
-    rtol : float, optional
-        Requested relative width ``(upper - lower)/lower`` of each certified peak enclosure
-        (:func:`~drmpc_verify.rigorous.transient.transient_peak`), ``1e-6`` by default.
-    progress : callable, optional
-        Called with a one-line text before each evaluation (the progress lines of ``design``).
+    rtol, progress : optional
+        As in :func:`~drmpc_verify.design.observer_search.place_search`.
 
     Returns
     -------
@@ -465,8 +462,7 @@ def plot_peak_map(pm: PeakMap, ax: Any = None) -> Any:
     pm : PeakMap
         The data, from :func:`peak_map`.
     ax : matplotlib.axes.Axes, optional
-        Axes to draw into; default a new figure (Agg backend). Needs the ``report`` extra
-        (matplotlib).
+        As in :func:`plot_region_map`.
 
     Returns
     -------
@@ -650,8 +646,7 @@ def plot_eta_map(em: EtaMap, ax: Any = None) -> Any:
     em : EtaMap
         The data, from :func:`eta_map`.
     ax : matplotlib.axes.Axes, optional
-        Axes to draw into; default a new figure (Agg backend). Needs the ``report`` extra
-        (matplotlib).
+        As in :func:`plot_region_map`.
 
     Returns
     -------

@@ -430,8 +430,7 @@ def lmi_search(
         Decay rates ``alpha`` (1/s) of the LMI; default 7 rates from ``s_ref/64`` to ``2 s_ref``
         (``s_ref`` the mean ``|pole|`` of the scenario's poles), plus ``min_decay`` when given.
     rtol : float, optional
-        Requested relative width ``(upper - lower)/lower`` of each certified peak enclosure
-        (:func:`~drmpc_verify.rigorous.transient.transient_peak`), ``1e-6`` by default.
+        As in :func:`place_search`.
     include_dissipative : bool, optional
         Also return the closed-form ``alpha = 0`` gain ``L = lambda C^T`` (``True`` by default).
     certify_all : bool, optional
@@ -439,7 +438,7 @@ def lmi_search(
     min_decay : float, optional
         Required decay rate ``-max Re eig(W - LC)`` (1/s) for the ranked gains.
     progress : callable, optional
-        Called with a one-line text before each evaluation (the progress lines of ``design``).
+        As in :func:`place_search`.
 
     Returns
     -------

@@ -343,10 +343,8 @@ def place_gain(
 
     Parameters
     ----------
-    W : (2m, 2m) ndarray
-        Exosystem matrix of (18).
-    C : (2m,) ndarray
-        Output row of (18).
+    W, C : ndarray
+        The exosystem (18), as in :func:`pbh_margin`.
     poles : sequence of complex
         Wanted eigenvalues of ``W - L C`` (``2m`` of them, complex ones in conjugate pairs);
         ``[-1, -2, -1.5, -3]`` in Sec. VI.
