@@ -236,9 +236,19 @@ _MARK = {"holds": "holds", "fails": "**fails**", "inconclusive": "*inconclusive*
 
 
 def render_markdown(d: dict[str, Any]) -> str:
-    """Markdown rendering of a certificate dict (same content as the JSON)."""
+    """Markdown rendering of a certificate dict (same content as the JSON): the header, the
+    conditions with their notes, the sets of ``varrho`` and ``eps``, the quantities and the
+    checks of printed numbers, one helper per section."""
+    lines = _md_header(d)
+    for section in (_md_conditions, _md_sets, _md_quantities, _md_checks):
+        lines += section(d)
+    return "\n".join(lines) + "\n"
+
+
+def _md_header(d: dict[str, Any]) -> list[str]:
+    """Title, verdict, reading, observer and the legend of the conditions table."""
     sc = d["scenario"]
-    lines = [
+    return [
         f"# Feasibility certificate: `{sc['name']}`",
         "",
         f"**Verdict: {d['verdict']}** — {d['counts']['holds']} hold, "
@@ -263,6 +273,11 @@ def render_markdown(d: dict[str, Any]) -> str:
         "| id | reference | statement | lhs | rhs | margin [lower, upper] | normalized | source | verdict |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
+
+
+def _md_conditions(d: dict[str, Any]) -> list[str]:
+    """The rows of the conditions table and the notes under it."""
+    lines: list[str] = []
     for c in d["conditions"]:
         stmt = c["statement"].replace("|", "\\|")
         lines.append(
@@ -279,6 +294,12 @@ def render_markdown(d: dict[str, Any]) -> str:
         lines += ["", "Notes:", ""]
         for c in notes:
             lines.append(f"- `{c['id']}`: {c['note']}")
+    return lines
+
+
+def _md_sets(d: dict[str, Any]) -> list[str]:
+    """The feasible sets of ``varrho`` and ``eps``, each condition's own set, the conflicts."""
+    lines: list[str] = []
     lines += [
         "",
         "## The sets of varrho and eps",
@@ -304,6 +325,12 @@ def render_markdown(d: dict[str, Any]) -> str:
                 + (f": gap {_fmt(gap)}" if gap is not None else "")
                 + (f" ({cf['note']})" if cf.get("note") else "")
             )
+    return lines
+
+
+def _md_quantities(d: dict[str, Any]) -> list[str]:
+    """The quantities table (value, enclosure, reference)."""
+    lines: list[str] = []
     lines += [
         "",
         "## Quantities",
@@ -321,6 +348,12 @@ def render_markdown(d: dict[str, Any]) -> str:
             f"| `{k}` | {_fmt(q['value'])} | {enc} | {q['reference']} | "
             f"{q['note'].replace('|', '/')} |"
         )
+    return lines
+
+
+def _md_checks(d: dict[str, Any]) -> list[str]:
+    """The informational checks of printed numbers (not in the verdict)."""
+    lines: list[str] = []
     if d["checks"]:
         lines += [
             "",
@@ -334,4 +367,4 @@ def render_markdown(d: dict[str, Any]) -> str:
                 f"| `{c['id']}` | {c['statement']} | {_fmt(c['lhs'])} | {_fmt(c['rhs'])} | "
                 f"{_fmt(c['margin'])} | {_MARK[c['verdict']]} | {c['note']} |"
             )
-    return "\n".join(lines) + "\n"
+    return lines
