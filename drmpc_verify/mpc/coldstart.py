@@ -34,6 +34,75 @@ PHASE1_TOL = 1e-6
 _LEVEL = 0.99  # the guess's inputs at 99 % of the input set (strictly inside)
 
 
+def cold_solve(ocp: OCP, xi0: np.ndarray, t: float, xr: np.ndarray) -> OCPSolution:
+    """Solve a chain OCP without a previous optimum (module docstring); never raises."""
+    method = ocp.backend.cold_method
+    N = ocp.N
+    U, X = saturated_terminal_rollout(ocp, xi0, t)
+    w0 = np.zeros(ocp._nw)
+    for j in range(N):
+        w0[5 * j : 5 * j + 3] = X[j]
+        w0[5 * j + 3 : 5 * j + 5] = U[j]
+    w0[5 * N : 5 * N + 3] = X[N]
+    _, _, H, hN = ocp._rollout(xi0, xr, U.T)
+    meta = ocp._meta
+    rows = np.r_[np.array(H.full()).T.ravel(), np.array(hN.full()).ravel()]
+    ub = np.r_[ocp.prob.ubh.T.ravel(), ocp.prob.ubN]
+    viol = float(np.max(rows - ub, initial=-np.inf))
+    lam0 = np.zeros(ocp._ng)
+    pre_time, pre_its, pre = 0.0, 0, ""
+    if viol > 0:
+        solver = _phase1_solver(ocp)
+        t0 = time.perf_counter()
+        out, st = ocp._call(
+            solver,
+            x0=np.r_[w0, viol],
+            p=np.r_[xi0, xr],
+            lbg=meta["lbg"],
+            ubg=meta["ubg"],
+            lbx=np.r_[np.full(ocp._nw, -np.inf), 0.0],
+            lam_g0=lam0,
+            lam_x0=np.zeros(ocp._nw + 1),
+        )
+        pre_time = float(st.get("t_wall_total", time.perf_counter() - t0))
+        pre_its = max(int(st.get("iter_count", 0)), 0)
+        w1 = np.array(out["x"]).ravel()
+        s_star = float(w1[-1]) if np.all(np.isfinite(w1)) else np.nan
+        if not (np.isfinite(s_star) and s_star <= PHASE1_TOL):
+            reason = (
+                f"infeasible: the initial guess (13) violates the state rows by {viol:.3g} and "
+                f"phase 1 ({st.get('return_status')}, {pre_its} iterations) found no input "
+                f"sequence in the input set with every state row <= 1 + {s_star:.3g} "
+                f"({_binding_row(ocp, w1[:-1], xi0, xr)}; a local minimum of IPOPT, not a proof)"
+            )
+            sol = ocp._from_stats(
+                t,
+                xi0,
+                U,
+                X,
+                float("nan"),
+                {"success": False, "return_status": reason, "iter_count": pre_its},
+                pre_time,
+                "phase1",
+                np.full(ocp._nw, np.nan),
+                ocp._from_nlp(w0, lam0),
+            )
+            return sol
+        w0 = w1[:-1]
+        pre = f"phase 1 ({pre_its} iterations, s* = {s_star:.2g}); "
+    sol = ocp._solve_nlp(ocp._cold, w0, lam0, xi0, t, xr, method)
+    if not pre:
+        return sol
+    import dataclasses
+
+    return dataclasses.replace(
+        sol,
+        status=pre + sol.status,
+        iterations=pre_its + sol.iterations,
+        solve_time=pre_time + sol.solve_time,
+    )
+
+
 def _input_set(ocp: OCP) -> tuple[np.ndarray, float]:
     """Centre ``c`` and level ``l`` of the input set: ``|d_v|/a + |d_w|/b <= l``, ``d = u - c``."""
     a = ocp._a
@@ -127,72 +196,3 @@ def _binding_row(ocp: OCP, w: np.ndarray, xi0: np.ndarray, xr: np.ndarray) -> st
             best, where = float(H[i, j]), f"row {nm} at j = {j}"
     ratio = float(np.sqrt(max(best, 0.0)))
     return f"largest: {where}, ||p_rf|| = {ratio:.4g} x its bound"
-
-
-def cold_solve(ocp: OCP, xi0: np.ndarray, t: float, xr: np.ndarray) -> OCPSolution:
-    """Solve a chain OCP without a previous optimum (module docstring); never raises."""
-    method = ocp.backend.cold_method
-    N = ocp.N
-    U, X = saturated_terminal_rollout(ocp, xi0, t)
-    w0 = np.zeros(ocp._nw)
-    for j in range(N):
-        w0[5 * j : 5 * j + 3] = X[j]
-        w0[5 * j + 3 : 5 * j + 5] = U[j]
-    w0[5 * N : 5 * N + 3] = X[N]
-    _, _, H, hN = ocp._rollout(xi0, xr, U.T)
-    meta = ocp._meta
-    rows = np.r_[np.array(H.full()).T.ravel(), np.array(hN.full()).ravel()]
-    ub = np.r_[ocp.prob.ubh.T.ravel(), ocp.prob.ubN]
-    viol = float(np.max(rows - ub, initial=-np.inf))
-    lam0 = np.zeros(ocp._ng)
-    pre_time, pre_its, pre = 0.0, 0, ""
-    if viol > 0:
-        solver = _phase1_solver(ocp)
-        t0 = time.perf_counter()
-        out, st = ocp._call(
-            solver,
-            x0=np.r_[w0, viol],
-            p=np.r_[xi0, xr],
-            lbg=meta["lbg"],
-            ubg=meta["ubg"],
-            lbx=np.r_[np.full(ocp._nw, -np.inf), 0.0],
-            lam_g0=lam0,
-            lam_x0=np.zeros(ocp._nw + 1),
-        )
-        pre_time = float(st.get("t_wall_total", time.perf_counter() - t0))
-        pre_its = max(int(st.get("iter_count", 0)), 0)
-        w1 = np.array(out["x"]).ravel()
-        s_star = float(w1[-1]) if np.all(np.isfinite(w1)) else np.nan
-        if not (np.isfinite(s_star) and s_star <= PHASE1_TOL):
-            reason = (
-                f"infeasible: the initial guess (13) violates the state rows by {viol:.3g} and "
-                f"phase 1 ({st.get('return_status')}, {pre_its} iterations) found no input "
-                f"sequence in the input set with every state row <= 1 + {s_star:.3g} "
-                f"({_binding_row(ocp, w1[:-1], xi0, xr)}; a local minimum of IPOPT, not a proof)"
-            )
-            sol = ocp._from_stats(
-                t,
-                xi0,
-                U,
-                X,
-                float("nan"),
-                {"success": False, "return_status": reason, "iter_count": pre_its},
-                pre_time,
-                "phase1",
-                np.full(ocp._nw, np.nan),
-                ocp._from_nlp(w0, lam0),
-            )
-            return sol
-        w0 = w1[:-1]
-        pre = f"phase 1 ({pre_its} iterations, s* = {s_star:.2g}); "
-    sol = ocp._solve_nlp(ocp._cold, w0, lam0, xi0, t, xr, method)
-    if not pre:
-        return sol
-    import dataclasses
-
-    return dataclasses.replace(
-        sol,
-        status=pre + sol.status,
-        iterations=pre_its + sol.iterations,
-        solve_time=pre_time + sol.solve_time,
-    )

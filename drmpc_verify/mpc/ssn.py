@@ -7,7 +7,8 @@ go to IPOPT (see :class:`drmpc_verify.mpc.ocp.OCP`).
 
 Method
 ------
-Semi-smooth Newton on the KKT conditions with the complementarity written as the
+Semi-smooth Newton on the KKT conditions of Problem 1 (23)-(28) (or of the robust
+baseline; :mod:`drmpc_verify.mpc.kkt`) with the complementarity written as the
 nonsmooth equation (``c = 1``; rows normalised to O(1))
 
 ``mu_i - max(0, mu_i + h_i - ub_i) - min(0, mu_i + h_i - lb_i) = 0``,
