@@ -93,6 +93,9 @@ def build_ocp(
     constants : Problem1Constants, optional
         From :func:`drmpc_verify.paper.terminal.problem1_constants`; computed from the
         scenario (and ``varrho`` / ``eps`` overrides) when omitted.
+    varrho, eps : float, optional
+        Overrides of the design's ``varrho`` (m/s) and ``eps`` (m) when ``constants`` is
+        omitted (the tightening (26) and the terminal region (28)).
     solver : str
         A backend of :mod:`drmpc_verify.mpc.solvers` (:data:`SOLVERS`; default ``"fast"``).
     controller : {"drmpc", "nominal", "robust", "minmax"}
@@ -107,9 +110,6 @@ def build_ocp(
         Convergence test of the Newton solvers (``"fast"``, ``"riccati"``, ``"ssn"``).
     minmax_scenarios : tuple of float, optional
         Disturbance scenarios of the min-max baseline (default ``(-eta, 0, eta)``).
-    varrho, eps : float, optional
-        Overrides of the design's ``varrho`` (m/s) and ``eps`` (m) when ``constants`` is
-        omitted (the tightening (26) and the terminal region (28)).
 
     Returns
     -------
@@ -119,12 +119,7 @@ def build_ocp(
 
     lookup_controller(controller)
     get_solver(solver)
-    if varrho is not None:
-        check_number(
-            "varrho", varrho, nonneg=True, below=scenario.robot.a, below_name="robot.a", ref="(26)"
-        )
-    if eps is not None:
-        check_number("eps", eps, positive=True, ref="(28)")
+    _check_overrides(scenario, varrho, eps)
     check_integer("substeps", substeps, minimum=1)
     check_number("objective_scale", objective_scale, positive=True)
     if constants is None:
@@ -148,6 +143,18 @@ def build_ocp(
         newton=newton,
         minmax_scenarios=minmax_scenarios,
     )
+
+
+def _check_overrides(scenario: Scenario, varrho: float | None, eps: float | None) -> None:
+    """The ``varrho`` (26) and ``eps`` (28) overrides of :func:`build_ocp`, if given."""
+    from drmpc_verify.validation import check_number
+
+    if varrho is not None:
+        check_number(
+            "varrho", varrho, nonneg=True, below=scenario.robot.a, below_name="robot.a", ref="(26)"
+        )
+    if eps is not None:
+        check_number("eps", eps, positive=True, ref="(28)")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
