@@ -71,10 +71,10 @@ def _build_ctx(sc: Scenario, reading: Reading) -> _Ctx:
     dv0 = dist.pop("dv0")
     eta_used, eta_used_source = theorem1_eta(sc, dist["S"], eta_decl, quantities)
     lemma1_intervals(sc, quantities)
-    if obs.type.applies("theorem1.1"):  # DOB (14): the error of (15) is scalar, its pole -L1
-        errors = proposition1_error_bounds(sc, dist["S"], dist["D"], dv0, eta_decl, quantities)
-    else:
-        errors = proposition2_error_bounds(sc, obs, dist["S"], quantities)
+    # the observer's own: Proposition 1 (15) for DOB (14), Proposition 2 (22), (32) for DOB (19)
+    errors = obs.type.certificate_error_bounds(
+        sc, obs, quantities, S=dist["S"], D=dist["D"], dv0=dv0, eta_decl=eta_decl
+    )
     return _Ctx(
         ops=ARB_OPS,
         sc=sc,

@@ -196,10 +196,7 @@ def _static_conditions(cx: _Ctx) -> list[ConditionCheck]:
     """Conditions that do not depend on ``varrho`` or ``eps``, in the certificate's order."""
     out = lemma1_gain_intervals(cx)
     out.append(_eq12_check(cx.sc))
-    if cx.obs.type.applies("theorem1.1"):  # Proposition 1: the scalar error pole -L1
-        out.extend(proposition1_dob14(cx))
-    else:
-        out.extend(proposition2_exosystem(cx))
+    out.extend(cx.obs.type.stability_checks(cx))  # Proposition 1 or 2, the observer's own
     out.append(assumption1(cx))
     if "assumption2" in cx.obs.type.conditions:
         out.append(assumption2(cx))

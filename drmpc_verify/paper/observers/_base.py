@@ -232,6 +232,39 @@ class ObserverType(abc.ABC):
         """
         return None
 
+    # ------------------------------------------------------------------ certificate
+    @abc.abstractmethod
+    def certificate_error_bounds(
+        self,
+        sc: Any,
+        design: ObserverDesign,
+        quantities: dict[str, Any],
+        *,
+        S: Any,
+        D: Any,
+        dv0: Any,
+        eta_decl: Any,
+    ) -> dict[str, Any]:
+        """The certificate's bounds on the estimation error, in ball arithmetic.
+
+        ``S``, ``D``: the enclosures of ``sup|d_v|``, ``sup|d_v'|`` (None if unknown);
+        ``dv0``: of ``|d_v(t0)|``; ``eta_decl``: the declared eta.  Returns the keys
+        ``e0``, ``edv_sup``, ``edv_note``, ``dhat_sup``, ``peak``, ``Cnorm``, ``d0norm`` of
+        the certificate's context (None where they do not apply) and records the observer's
+        quantities (gain, error eigenvalues, ...) in ``quantities``.  The paper's two are
+        :func:`drmpc_verify.certify.context.proposition1_error_bounds` and
+        :func:`~drmpc_verify.certify.context.proposition2_error_bounds`.
+        """
+
+    @abc.abstractmethod
+    def stability_checks(self, cx: Any) -> list[Any]:
+        """The certificate's checks that the error dynamics are stable (and detectable).
+
+        ``cx`` is the certificate's context; the paper's two are
+        :func:`drmpc_verify.certify.static.proposition1_dob14` and
+        :func:`~drmpc_verify.certify.static.proposition2_exosystem`.
+        """
+
     # ------------------------------------------------------------------ bounds
     @abc.abstractmethod
     def error_bound(self, design: ObserverDesign, t: Any, e0: float, rate_sup: float) -> Any:

@@ -97,6 +97,28 @@ class Dob14(ObserverType):
     def error_bound(self, design: ObserverDesign, t: Any, e0: float, rate_sup: float) -> Any:
         return dob14_iss_bound(t, e0, rate_sup, _gain(design.L1))
 
+    def certificate_error_bounds(
+        self,
+        sc: Any,
+        design: ObserverDesign,
+        quantities: dict[str, Any],
+        *,
+        S: Any,
+        D: Any,
+        dv0: Any,
+        eta_decl: Any,
+    ) -> dict[str, Any]:
+        """Proposition 1: the scalar error of (15), pole ``-L1``."""
+        from drmpc_verify.certify.context import proposition1_error_bounds
+
+        return proposition1_error_bounds(sc, S, D, dv0, eta_decl, quantities)
+
+    def stability_checks(self, cx: Any) -> list[Any]:
+        """Proposition 1: ``-L1 < 0`` and, with a rate bound, ``sup|d_v'|/L1 <= eta``."""
+        from drmpc_verify.certify.static import proposition1_dob14
+
+        return proposition1_dob14(cx)
+
 
 def _gain(L1: float | None) -> float:
     if L1 is None:  # a DOB (14) record always has L1 (parse and design set it)

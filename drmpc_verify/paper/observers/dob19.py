@@ -207,6 +207,28 @@ class Dob19(ObserverType):
     def error_bound(self, design: ObserverDesign, t: Any, e0: float, rate_sup: float) -> Any:
         return dob19_transient_bound(t, self.error_matrix(design), np.asarray(design.C), e0)
 
+    def certificate_error_bounds(
+        self,
+        sc: Any,
+        design: ObserverDesign,
+        quantities: dict[str, Any],
+        *,
+        S: Any,
+        D: Any,
+        dv0: Any,
+        eta_decl: Any,
+    ) -> dict[str, Any]:
+        """Proposition 2: the transient peak of ``W - L C`` (22), (32) and Assumption 2."""
+        from drmpc_verify.certify.context import proposition2_error_bounds
+
+        return proposition2_error_bounds(sc, design, S, quantities)
+
+    def stability_checks(self, cx: Any) -> list[Any]:
+        """Proposition 2: ``W - L C`` Hurwitz (eigenvalue enclosure), ``(C, W)`` detectable."""
+        from drmpc_verify.certify.static import proposition2_exosystem
+
+        return proposition2_exosystem(cx)
+
 
 def _matrices(design: ObserverDesign) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if design.W is None or design.L is None or design.C is None:
