@@ -1,7 +1,10 @@
-"""Conditions that do not depend on ``varrho`` or ``eps``: Lemma 1 (gain intervals, (12) by AD),
-Propositions 1-2, Assumptions 1-2, the equation-consistency checks (6), (15), (20) (in
-:mod:`~drmpc_verify.certify.consistency`), and
-the informational checks of printed numbers.
+"""Conditions that do not depend on ``varrho`` or ``eps`` (Sec. IV-V), one function per paper
+item: Lemma 1's gain intervals (:func:`lemma1_gain_intervals`) and (12) under (13) (derived
+exactly, enclosed in arb), Proposition 1 for DOB (14) (:func:`proposition1_dob14`), Proposition 2
+for DOB (19) (:func:`proposition2_exosystem`), Assumptions 1-2 (:func:`assumption1`,
+:func:`assumption2`), the equation-consistency checks (6), (15), (20) (in
+:mod:`~drmpc_verify.certify.consistency`), and the informational checks of printed numbers
+(:func:`printed_gain_findings`, Sec. VI).  Each condition's text is a ``_Cond`` record.
 """
 
 from __future__ import annotations
@@ -36,55 +39,6 @@ __all__ = [
     "assumption1",
     "assumption2",
 ]
-
-
-def _pbh_margin_arb(W: np.ndarray, C: np.ndarray) -> Any:
-    """Ball enclosure of ``min_j sigma_min([i c_j I - W; C])`` (Proposition 2, PBH test).
-
-    ``W`` and ``C`` are exact floats and the eigenvalues of the exosystem ``W`` are exactly
-    ``+-i c_j`` (its off-diagonal entries).  With ``N = i w I - W``,
-    ``N^H N + C^T C = (w^2 I + W^T W + C^T C) + i w (W - W^T)``; its smallest eigenvalue
-    is that of the real symmetric embedding ``[[A, -B], [B, A]]``, bounded below by a
-    certified eigenvalue bound and above by a Rayleigh quotient, both in arb.
-    """
-    from flint import arb_mat
-
-    from drmpc_verify.rigorous.matrix import _lmin_lower
-
-    arb = _flint().arb
-    n = W.shape[0]
-    Wa = arb_mat(W.tolist())
-    Ca = arb_mat([[float(x)] for x in np.asarray(C).reshape(-1)])
-    WtW = Wa.transpose() * Wa + Ca * Ca.transpose()
-    freqs = sorted({abs(float(W[i, i + 1])) for i in range(0, n - 1, 2)})
-    best = None
-    for w in freqs:
-        wa = arb(w)
-        E = arb_mat(2 * n, 2 * n)
-        for i in range(n):
-            for j in range(n):
-                a = WtW[i, j] + (wa * wa if i == j else arb(0))
-                b = wa * (Wa[i, j] - Wa[j, i])
-                E[i, j] = a
-                E[n + i, n + j] = a
-                E[i, n + j] = -b
-                E[n + i, j] = b
-        lo = max(_lmin_lower(E), 0.0)
-        Ef = np.array([[float(E[i, j].mid()) for j in range(2 * n)] for i in range(2 * n)])
-        hi = arb("inf")
-        if np.all(np.isfinite(Ef)):  # float guess of the eigenvector (extremes: none)
-            try:
-                v = np.linalg.eigh(0.5 * (Ef + Ef.T))[1][:, 0]
-            except np.linalg.LinAlgError:
-                v = None
-            if v is not None:
-                vm = arb_mat([[float(x)] for x in v])
-                q = (vm.transpose() * E * vm)[0, 0] / (vm.transpose() * vm)[0, 0]
-                if q.is_finite():
-                    hi = q.upper()
-        ball = arb(lo).union(arb(hi)).nonnegative_part().sqrt()
-        best = ball if best is None else (ball if ball.upper() < best.lower() else best.min(ball))
-    return best
 
 
 def printed_gain_findings(sc: Scenario) -> list[ConditionCheck]:
@@ -322,6 +276,55 @@ def proposition2_exosystem(cx: _Ctx) -> list[ConditionCheck]:
         _EXO_HURWITZ.check(lhs_e, arb(0), m_e),
         _EXO_DETECTABLE.check(pm, 0.0, pm, note=note),
     ]
+
+
+def _pbh_margin_arb(W: np.ndarray, C: np.ndarray) -> Any:
+    """Ball enclosure of ``min_j sigma_min([i c_j I - W; C])`` (Proposition 2, PBH test).
+
+    ``W`` and ``C`` are exact floats and the eigenvalues of the exosystem ``W`` are exactly
+    ``+-i c_j`` (its off-diagonal entries).  With ``N = i w I - W``,
+    ``N^H N + C^T C = (w^2 I + W^T W + C^T C) + i w (W - W^T)``; its smallest eigenvalue
+    is that of the real symmetric embedding ``[[A, -B], [B, A]]``, bounded below by a
+    certified eigenvalue bound and above by a Rayleigh quotient, both in arb.
+    """
+    from flint import arb_mat
+
+    from drmpc_verify.rigorous.matrix import _lmin_lower
+
+    arb = _flint().arb
+    n = W.shape[0]
+    Wa = arb_mat(W.tolist())
+    Ca = arb_mat([[float(x)] for x in np.asarray(C).reshape(-1)])
+    WtW = Wa.transpose() * Wa + Ca * Ca.transpose()
+    freqs = sorted({abs(float(W[i, i + 1])) for i in range(0, n - 1, 2)})
+    best = None
+    for w in freqs:
+        wa = arb(w)
+        E = arb_mat(2 * n, 2 * n)
+        for i in range(n):
+            for j in range(n):
+                a = WtW[i, j] + (wa * wa if i == j else arb(0))
+                b = wa * (Wa[i, j] - Wa[j, i])
+                E[i, j] = a
+                E[n + i, n + j] = a
+                E[i, n + j] = -b
+                E[n + i, j] = b
+        lo = max(_lmin_lower(E), 0.0)
+        Ef = np.array([[float(E[i, j].mid()) for j in range(2 * n)] for i in range(2 * n)])
+        hi = arb("inf")
+        if np.all(np.isfinite(Ef)):  # float guess of the eigenvector (extremes: none)
+            try:
+                v = np.linalg.eigh(0.5 * (Ef + Ef.T))[1][:, 0]
+            except np.linalg.LinAlgError:
+                v = None
+            if v is not None:
+                vm = arb_mat([[float(x)] for x in v])
+                q = (vm.transpose() * E * vm)[0, 0] / (vm.transpose() * vm)[0, 0]
+                if q.is_finite():
+                    hi = q.upper()
+        ball = arb(lo).union(arb(hi)).nonnegative_part().sqrt()
+        best = ball if best is None else (ball if ball.upper() < best.lower() else best.min(ball))
+    return best
 
 
 _ASSUMPTION1 = _Cond(

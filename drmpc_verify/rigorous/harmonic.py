@@ -97,6 +97,75 @@ class SupEnclosure:
         return fields_dict(self)
 
 
+def phasor(A: float, phi: float, function: str = "sin") -> tuple[arb, arb]:
+    """Ball enclosures of ``(X, Y)`` with ``A fn(c t + phi) = X sin(c t) + Y cos(c t)``.
+
+    Parameters
+    ----------
+    A, phi : float
+        Amplitude and phase, taken as exact.
+    function : {"sin", "cos"}
+
+    Returns
+    -------
+    (arb, arb)
+        ``sin``: ``(A cos phi, A sin phi)``; ``cos``: ``(-A sin phi, A cos phi)``.
+
+    Notes
+    -----
+    The cos -> sin conversion uses the exact identities ``cos(x) = sin(x + pi/2)``, i.e.
+    ``cos(phi + pi/2) = -sin(phi)``, ``sin(phi + pi/2) = cos(phi)``: no ``pi/2`` is ever added
+    to a phase (in floats that rounds; for a phase of ``1e10`` it moved ``sup|d_v|`` of (33)
+    by 5e-13).  Arb's ``sin_cos`` reduces an exact argument modulo ``2 pi`` with as many bits
+    of ``pi`` as its exponent needs, so huge phases stay accurate.
+    """
+    s, co = arb(phi).sin_cos()
+    a = arb(A)
+    if function == "cos":
+        return -a * s, a * co
+    return a * co, a * s
+
+
+def harmonic_sup(
+    terms: Sequence[tuple[float, float, float] | tuple[float, float, float, str]],
+    *,
+    derivative: int = 0,
+    rtol: float = 1e-9,
+) -> SupEnclosure:
+    """Certified enclosure of ``sup_{t>=0} |d^{(m)}(t)|``, ``d = sum_i A_i sin(c_i t + phi_i)``.
+
+    Parameters
+    ----------
+    terms : sequence of (A, c, phi) or (A, c, phi, function)
+        Amplitude, angular frequency ``c >= 0`` and phase of each term (floats, taken
+        as exact), and ``function`` in {"sin", "cos"} (default "sin"); ``c = 0`` is the
+        constant ``A fn(phi)``.  (33) is ``[(0.0024, 2.5, 1.0), (0.0019, 1.25, 0.0, "cos")]``
+        (pass cos terms as such: a phase shifted by ``pi/2`` in floats is not the same signal).
+    derivative : {0, 1}, optional
+        ``m``: bound the signal (0) or its time derivative (1).
+    rtol : float, optional
+        Requested relative width ``(upper - lower)/lower`` (periodic case).
+
+    Returns
+    -------
+    SupEnclosure
+        ``lower <= sup_{t>=0} |d^{(m)}(t)| <= upper``.
+
+    Raises
+    ------
+    ScenarioError
+        If a term is malformed, a frequency is negative, or an option is out of range.
+
+    Notes
+    -----
+    Implements ``sup |d_v|`` of Assumption 1 for (33) and ``sup |d_v'|`` used with (15).
+    The proof is described in the module docstring.
+    """
+    tl = _validate(terms, derivative, rtol)
+    with _precision(_PREC):
+        return _harmonic_sup(tl, int(derivative), float(rtol))
+
+
 # --------------------------------------------------------------------------- helpers
 
 
@@ -317,35 +386,6 @@ def _validate(terms: Any, derivative: Any, rtol: Any) -> list[tuple[float, float
     return out
 
 
-def phasor(A: float, phi: float, function: str = "sin") -> tuple[arb, arb]:
-    """Ball enclosures of ``(X, Y)`` with ``A fn(c t + phi) = X sin(c t) + Y cos(c t)``.
-
-    Parameters
-    ----------
-    A, phi : float
-        Amplitude and phase, taken as exact.
-    function : {"sin", "cos"}
-
-    Returns
-    -------
-    (arb, arb)
-        ``sin``: ``(A cos phi, A sin phi)``; ``cos``: ``(-A sin phi, A cos phi)``.
-
-    Notes
-    -----
-    The cos -> sin conversion uses the exact identities ``cos(x) = sin(x + pi/2)``, i.e.
-    ``cos(phi + pi/2) = -sin(phi)``, ``sin(phi + pi/2) = cos(phi)``: no ``pi/2`` is ever added
-    to a phase (in floats that rounds; for a phase of ``1e10`` it moved ``sup|d_v|`` of (33)
-    by 5e-13).  Arb's ``sin_cos`` reduces an exact argument modulo ``2 pi`` with as many bits
-    of ``pi`` as its exponent needs, so huge phases stay accurate.
-    """
-    s, co = arb(phi).sin_cos()
-    a = arb(A)
-    if function == "cos":
-        return -a * s, a * co
-    return a * co, a * s
-
-
 def _eval_signal(groups: dict[float, tuple[arb, arb]], t: float) -> arb:
     ta = arb(t)
     acc = arb(0)
@@ -356,46 +396,6 @@ def _eval_signal(groups: dict[float, tuple[arb, arb]], t: float) -> arb:
             s, co = (arb(c) * ta).sin_cos()
             acc += X * s + Y * co
     return acc
-
-
-def harmonic_sup(
-    terms: Sequence[tuple[float, float, float] | tuple[float, float, float, str]],
-    *,
-    derivative: int = 0,
-    rtol: float = 1e-9,
-) -> SupEnclosure:
-    """Certified enclosure of ``sup_{t>=0} |d^{(m)}(t)|``, ``d = sum_i A_i sin(c_i t + phi_i)``.
-
-    Parameters
-    ----------
-    terms : sequence of (A, c, phi) or (A, c, phi, function)
-        Amplitude, angular frequency ``c >= 0`` and phase of each term (floats, taken
-        as exact), and ``function`` in {"sin", "cos"} (default "sin"); ``c = 0`` is the
-        constant ``A fn(phi)``.  (33) is ``[(0.0024, 2.5, 1.0), (0.0019, 1.25, 0.0, "cos")]``
-        (pass cos terms as such: a phase shifted by ``pi/2`` in floats is not the same signal).
-    derivative : {0, 1}, optional
-        ``m``: bound the signal (0) or its time derivative (1).
-    rtol : float, optional
-        Requested relative width ``(upper - lower)/lower`` (periodic case).
-
-    Returns
-    -------
-    SupEnclosure
-        ``lower <= sup_{t>=0} |d^{(m)}(t)| <= upper``.
-
-    Raises
-    ------
-    ScenarioError
-        If a term is malformed, a frequency is negative, or an option is out of range.
-
-    Notes
-    -----
-    Implements ``sup |d_v|`` of Assumption 1 for (33) and ``sup |d_v'|`` used with (15).
-    The proof is described in the module docstring.
-    """
-    tl = _validate(terms, derivative, rtol)
-    with _precision(_PREC):
-        return _harmonic_sup(tl, int(derivative), float(rtol))
 
 
 def _harmonic_sup(

@@ -160,6 +160,71 @@ class TransientEnclosure:
         return fields_dict(self)
 
 
+def transient_peak(
+    A: Any, *, rtol: float = 1e-8, prec: int = 106, max_intervals: int = 200000
+) -> TransientEnclosure:
+    """Certified enclosure of ``sup_{t>=0} ||e^{At}||_2`` for a Hurwitz matrix ``A``.
+
+    Parameters
+    ----------
+    A : (n, n) array_like or arb_mat
+        Real Hurwitz matrix (float entries are taken as exact), e.g. ``W - L C``; or a ball
+        matrix, and then the enclosure holds for every matrix in it (``W - L C`` formed in
+        arb from an exactly placed gain).  Matrices with ``max|A_ij|`` outside
+        ``2^-64 ... 2^64`` are rescaled by an exact power of two (the peak is invariant under
+        time scaling) and the times mapped back.
+    rtol : float, optional
+        Requested relative width ``(upper - lower)/lower``.
+    prec : int, optional
+        Working precision of the ball arithmetic in bits (restored afterwards).
+    max_intervals : int, optional
+        Budget of interval bounds; when it is exhausted the (wider) enclosure proved
+        so far is returned and ``method`` says so.
+
+    Returns
+    -------
+    TransientEnclosure
+        ``lower <= ||e^{A t_peak}||_2 <= sup_t ||e^{At}||_2 <= upper``.
+
+    Raises
+    ------
+    NotHurwitzError
+        If ``A`` is not a finite real square matrix, or if it is proved not Hurwitz (an
+        eigenvalue enclosure in ``Re >= 0``).
+    HurwitzUnprovenError
+        (a subclass) if the Hurwitz property cannot be proven at this precision.
+    ScenarioError
+        If an option is out of range, or the peak time of an extreme (rescaled) matrix is
+        not representable as a float.
+
+    Notes
+    -----
+    Implements ``max_{t>=t0} ||e^{(W-LC)(t-t0)}||`` of Theorem 1 (2) (the paper bounds
+    it by (32)).  The proof method is described in the module docstring.
+    """
+    a, Aa_in = _float_guesses(A)
+    _check_options(rtol, prec, max_intervals)
+    # sup_t ||e^{At}|| is invariant under time scaling: for A = 2^e B the peak of A at time
+    # t is the peak of B at 2^e t.  Very large or small matrices are scaled by an exact power
+    # of two (the float guesses would overflow or underflow otherwise) and the times mapped back.
+    e = _scale_exponent(a)
+    if abs(e) <= _SCALE_FREE:
+        e = 0
+    a_exact = a
+    if e:
+        # float guesses of 2^-e A (entries may underflow: guesses only); the ball matrix is
+        # the exact 2^-e A (arb exponents do not underflow), so nothing is lost
+        with np.errstate(under="ignore"):
+            a = np.ldexp(a, -e)
+    with _precision(prec):
+        Ab = Aa_in
+        if e:
+            base = Aa_in if Aa_in is not None else arb_mat(a_exact.tolist())
+            Ab = base * arb(2) ** (-e)
+        enc = _Solver(a, float(rtol), max_intervals, prec, Ab).run()
+    return _times_mapped_back(enc, e) if e else enc
+
+
 # --------------------------------------------------------------------------- main solver
 
 
@@ -659,71 +724,6 @@ class _Solver:
             t_tail=float(t_tail),
             method=method,
         )
-
-
-def transient_peak(
-    A: Any, *, rtol: float = 1e-8, prec: int = 106, max_intervals: int = 200000
-) -> TransientEnclosure:
-    """Certified enclosure of ``sup_{t>=0} ||e^{At}||_2`` for a Hurwitz matrix ``A``.
-
-    Parameters
-    ----------
-    A : (n, n) array_like or arb_mat
-        Real Hurwitz matrix (float entries are taken as exact), e.g. ``W - L C``; or a ball
-        matrix, and then the enclosure holds for every matrix in it (``W - L C`` formed in
-        arb from an exactly placed gain).  Matrices with ``max|A_ij|`` outside
-        ``2^-64 ... 2^64`` are rescaled by an exact power of two (the peak is invariant under
-        time scaling) and the times mapped back.
-    rtol : float, optional
-        Requested relative width ``(upper - lower)/lower``.
-    prec : int, optional
-        Working precision of the ball arithmetic in bits (restored afterwards).
-    max_intervals : int, optional
-        Budget of interval bounds; when it is exhausted the (wider) enclosure proved
-        so far is returned and ``method`` says so.
-
-    Returns
-    -------
-    TransientEnclosure
-        ``lower <= ||e^{A t_peak}||_2 <= sup_t ||e^{At}||_2 <= upper``.
-
-    Raises
-    ------
-    NotHurwitzError
-        If ``A`` is not a finite real square matrix, or if it is proved not Hurwitz (an
-        eigenvalue enclosure in ``Re >= 0``).
-    HurwitzUnprovenError
-        (a subclass) if the Hurwitz property cannot be proven at this precision.
-    ScenarioError
-        If an option is out of range, or the peak time of an extreme (rescaled) matrix is
-        not representable as a float.
-
-    Notes
-    -----
-    Implements ``max_{t>=t0} ||e^{(W-LC)(t-t0)}||`` of Theorem 1 (2) (the paper bounds
-    it by (32)).  The proof method is described in the module docstring.
-    """
-    a, Aa_in = _float_guesses(A)
-    _check_options(rtol, prec, max_intervals)
-    # sup_t ||e^{At}|| is invariant under time scaling: for A = 2^e B the peak of A at time
-    # t is the peak of B at 2^e t.  Very large or small matrices are scaled by an exact power
-    # of two (the float guesses would overflow or underflow otherwise) and the times mapped back.
-    e = _scale_exponent(a)
-    if abs(e) <= _SCALE_FREE:
-        e = 0
-    a_exact = a
-    if e:
-        # float guesses of 2^-e A (entries may underflow: guesses only); the ball matrix is
-        # the exact 2^-e A (arb exponents do not underflow), so nothing is lost
-        with np.errstate(under="ignore"):
-            a = np.ldexp(a, -e)
-    with _precision(prec):
-        Ab = Aa_in
-        if e:
-            base = Aa_in if Aa_in is not None else arb_mat(a_exact.tolist())
-            Ab = base * arb(2) ** (-e)
-        enc = _Solver(a, float(rtol), max_intervals, prec, Ab).run()
-    return _times_mapped_back(enc, e) if e else enc
 
 
 def _float_guesses(A: Any) -> tuple[np.ndarray, arb_mat | None]:
