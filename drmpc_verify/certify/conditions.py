@@ -55,6 +55,7 @@ from drmpc_verify.certify.table import (
     _Spec,
     _specs,
     _varrho_dependent,
+    lemma31_bound,
 )
 from drmpc_verify.scenario import LAMBDA_R_READINGS, TIGHTENINGS, Reading, check_compensation
 
@@ -438,7 +439,7 @@ def _design_quantities(cx: Any, V: Any, E: Any) -> dict[str, Quantity]:
         ),
         (
             "lemma3_varrho_bound",
-            (-(cx.a * cx.T)).exp() * (r - E) / cx.delta,
+            lemma31_bound(cx, V, E),
             "Lemma 3 (1)",
             "e^{-aT}(r - eps)/delta",
         ),

@@ -226,6 +226,12 @@ def _r(cx: _Ctx, rho_: Any):
     return (cx.a - rho_) * (1 - _lam_r(cx, rho_)) / cx.K
 
 
+def lemma31_bound(cx: Any, v: Any, e: Any) -> Any:
+    """``e^{-aT} (r - eps) / delta``: Lemma 3 (1)'s bound on ``varrho``, (35)-(36), at
+    ``varrho = v``, ``eps = e`` in the context's arithmetic ``cx.ops``."""
+    return cx.ops.exp(-(cx.a * cx.T)) * (_r(cx, v) - e) / cx.delta
+
+
 # the readings and observers the table's texts and conditions depend on
 def _literal(cx: Any) -> bool:
     return cx.reading.lambda_r == "literal"
@@ -321,8 +327,7 @@ def _spec_eps_lt_r(cx, v, e):
     uses_eps=True,
 )
 def _spec_l31(cx, v, e):
-    r = _r(cx, v)
-    rhs = cx.ops.exp(-(cx.a * cx.T)) * (r - e) / cx.delta
+    rhs = lemma31_bound(cx, v, e)
     return v, rhs, rhs - v
 
 
@@ -385,8 +390,7 @@ def _held_sides(cx, v, rhs):
 def _spec_l31_held(cx, v, e):
     # (34)-(36) with the held mismatch I_held <= delta (varrho + delta D/2) in place of
     # varrho delta: e^{aT} I_held <= r - eps  <=>  varrho + delta D/2 <= e^{-aT}(r - eps)/delta
-    r = _r(cx, v)
-    return _held_sides(cx, v, cx.ops.exp(-(cx.a * cx.T)) * (r - e) / cx.delta)
+    return _held_sides(cx, v, lemma31_bound(cx, v, e))
 
 
 @_condition(
