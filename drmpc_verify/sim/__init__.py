@@ -4,6 +4,7 @@
 * :mod:`.plant` -- follower + observer integrated together over one interval;
 * :mod:`.closed_loop` -- :func:`simulate`;
 * :mod:`.effects` -- the loop with implementation effects (noise, delay, quantization, DOB rate);
+* :mod:`.steps` -- what both loops share: the OCP step with the candidate (31) fallback, the records;
 * :mod:`.assemble` -- the result of either loop from its arrays;
 * :mod:`.result` -- :class:`SimulationResult`, :class:`SimulationSummary`, file format;
 * :mod:`.plot` -- :func:`plot_result` (matplotlib, Agg).

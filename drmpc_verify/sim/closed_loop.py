@@ -46,54 +46,6 @@ if TYPE_CHECKING:
 __all__ = ["default_substeps", "simulate", "steps_for"]
 
 
-def default_substeps(scenario: Scenario) -> int:
-    """RK4 substeps per sample: 40, or ``ceil(delta |lambda|_max / 0.0375)`` if larger.
-
-    ``|lambda|_max`` is the largest eigenvalue modulus of the observer error dynamics ((15):
-    ``L1``; (22): ``W - LC``).  40 substeps keep ``h |lambda|`` at 0.0375 for the paper's
-    DOB (14) (``L1 = 15``, ``delta = 0.05``); at ``L1 = 30``, ``delta = 0.1`` they gave an
-    error of 2e-9 on ``e_dv`` (against 8e-12 with 160), above the monitors' ``edv_atol``.
-    """
-    from drmpc_verify.paper.observers import design_observer
-
-    A = np.atleast_2d(np.asarray(design_observer(scenario.observer).A_err, dtype=float))
-    lam = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
-    return max(40, math.ceil(scenario.horizon.delta * lam / 0.0375))
-
-
-def steps_for(scenario: Scenario, duration: float | None) -> tuple[float, int]:
-    """Validate ``duration`` (default: the scenario's) and return ``(duration, K)``.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The scenario (its ``horizon.delta`` and ``simulation.duration``).
-    duration : float or None
-        Simulated time (s); ``None``: the scenario's.
-
-    Returns
-    -------
-    duration : float
-        The validated duration (s).
-    K : int
-        Number of sampling steps, ``duration / delta``.
-
-    Raises
-    ------
-    ScenarioError
-        If the duration is not a positive, finite integer multiple of ``delta``.
-    """
-    from drmpc_verify.validation import check_duration
-
-    dur = scenario.simulation.duration if duration is None else duration
-    dur, K = check_duration(dur, scenario.horizon.delta, name="duration")
-    from drmpc_verify.limits import check_budget, run_budget
-
-    # refuse before allocating K x (N + 1) predicted states (1e9 s asked for 149 GiB)
-    check_budget(run_budget(K, scenario.horizon.N), "duration")
-    return dur, K
-
-
 def simulate(
     scenario: Scenario,
     *,
@@ -154,6 +106,54 @@ def simulate(
 
         return simulate_effects(loop)
     return _paper_loop(loop)
+
+
+def default_substeps(scenario: Scenario) -> int:
+    """RK4 substeps per sample: 40, or ``ceil(delta |lambda|_max / 0.0375)`` if larger.
+
+    ``|lambda|_max`` is the largest eigenvalue modulus of the observer error dynamics ((15):
+    ``L1``; (22): ``W - LC``).  40 substeps keep ``h |lambda|`` at 0.0375 for the paper's
+    DOB (14) (``L1 = 15``, ``delta = 0.05``); at ``L1 = 30``, ``delta = 0.1`` they gave an
+    error of 2e-9 on ``e_dv`` (against 8e-12 with 160), above the monitors' ``edv_atol``.
+    """
+    from drmpc_verify.paper.observers import design_observer
+
+    A = np.atleast_2d(np.asarray(design_observer(scenario.observer).A_err, dtype=float))
+    lam = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+    return max(40, math.ceil(scenario.horizon.delta * lam / 0.0375))
+
+
+def steps_for(scenario: Scenario, duration: float | None) -> tuple[float, int]:
+    """Validate ``duration`` (default: the scenario's) and return ``(duration, K)``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (its ``horizon.delta`` and ``simulation.duration``).
+    duration : float or None
+        Simulated time (s); ``None``: the scenario's.
+
+    Returns
+    -------
+    duration : float
+        The validated duration (s).
+    K : int
+        Number of sampling steps, ``duration / delta``.
+
+    Raises
+    ------
+    ScenarioError
+        If the duration is not a positive, finite integer multiple of ``delta``.
+    """
+    from drmpc_verify.validation import check_duration
+
+    dur = scenario.simulation.duration if duration is None else duration
+    dur, K = check_duration(dur, scenario.horizon.delta, name="duration")
+    from drmpc_verify.limits import check_budget, run_budget
+
+    # refuse before allocating K x (N + 1) predicted states (1e9 s asked for 149 GiB)
+    check_budget(run_budget(K, scenario.horizon.N), "duration")
+    return dur, K
 
 
 def _prepare(

@@ -74,6 +74,11 @@ __all__ = [
 _EPS_T = 1e-9  # relative tolerance when instants are compared (in units of delta)
 
 
+def simulate_effects(loop: steps.Loop) -> SimulationResult:
+    """Closed loop of Algorithm 1 with the scenario's implementation effects (module docstring)."""
+    return _EffectsLoop(loop).execute()
+
+
 # --------------------------------------------------------------------------- wheels
 def wheels(
     u: Any, rho: float, limit: float | None, step: float | None
@@ -283,11 +288,6 @@ def _build_segment(kind, L1, L, W, C, rho, M, continuous) -> tuple[Any, int]:  #
 
 
 # --------------------------------------------------------------------------- the loop
-def simulate_effects(loop: steps.Loop) -> SimulationResult:
-    """Closed loop of Algorithm 1 with the scenario's implementation effects (module docstring)."""
-    return _EffectsLoop(loop).execute()
-
-
 class _Measurement:
     """The motion-capture frames: the pose the OCP and the DOB see at ``t`` is ``xi + n_j``,
     ``n_j`` the noise of the frame that began last (:func:`noise_frames`)."""
