@@ -104,14 +104,11 @@ def cold_solve(ocp: OCP, xi0: np.ndarray, t: float, xr: np.ndarray) -> OCPSoluti
 
 
 def _input_set(ocp: OCP) -> tuple[np.ndarray, float]:
-    """Centre ``c`` and level ``l`` of the input set: ``|d_v|/a + |d_w|/b <= l``, ``d = u - c``."""
-    a = ocp._a
-    if ocp.ctl.problem1:
-        c = ocp.constants
-        if c.tightening == "shift":
-            return np.array([-c.varrho, 0.0]), 1.0
-        return np.zeros(2), 1.0 - c.varrho / a
-    return np.zeros(2), 1.0
+    """Centre ``c`` and level ``l`` of the controller's input set (the tightened set (26) or
+    ``U``): ``|d_v|/a + |d_w|/b <= l``, ``d = u - c``, as its problem states them
+    (``input_shift``, ``input_level`` of :mod:`.problem`)."""
+    shift = float(ocp.info["input_shift"])
+    return (np.array([-shift, 0.0]) if shift else np.zeros(2)), float(ocp.info["input_level"])
 
 
 def saturated_terminal_rollout(
