@@ -54,7 +54,7 @@ def test_to_pandas_without_pandas_names_the_extra(run, monkeypatch):
 @pytest.mark.slow
 def test_campaign_results_to_pandas(tmp_path):
     from drmpc_verify.campaign import load_campaign_file, run_campaign
-    from tests.test_campaign import _stand_in_campaign
+    from tests.campaign.test_campaign import _stand_in_campaign
 
     c = load_campaign_file(_stand_in_campaign(tmp_path, draws=1))
     res = run_campaign(c, tmp_path / "out", executor="local", workers=1, progress=False).results
