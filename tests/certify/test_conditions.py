@@ -164,3 +164,31 @@ def test_conflicts_are_reported_when_no_varrho_works():
     ids = {tuple(sorted(c["conditions"])) for c in an.conflicts}
     assert any("theorem1.1" in pair for pair in ids)
     assert an.verdict == "fails"
+
+
+@pytest.mark.parametrize("compensation", ["continuous", "held"])
+@pytest.mark.parametrize("name", ["paper-dob14", "paper-dob19"])
+def test_condition_table_is_the_one_definition(name: str, compensation: str) -> None:
+    """Every varrho/eps condition of a certificate is a row of the table (FORMULAS): its
+    margin is the row's formula at the certificate's (varrho, eps), and its strictness the
+    row's; the repaired rows appear only under the held reading."""
+    from flint import arb
+
+    from drmpc_verify.certify.context import _build_ctx
+    from drmpc_verify.certify.table import FORMULAS
+
+    sc = preset(name)
+    rd = Reading(
+        tightening=sc.reading.tightening, lambda_r=sc.reading.lambda_r, compensation=compensation
+    )
+    an = analyse(sc, reading=rd)
+    dyn = [c for c in an.conditions if c.depends_on]
+    assert dyn and all(c.id in FORMULAS for c in dyn)
+    held = {c.id for c in dyn} & {"lemma3.1_held", "lemma3.2_held"}
+    assert bool(held) == (compensation == "held")
+    cx = _build_ctx(sc, rd)
+    for c in dyn:
+        fn, strict = FORMULAS[c.id]
+        _, _, m = fn(cx, arb(an.varrho), arb(an.eps))
+        assert c.strict == strict
+        assert m.contains(arb(c.margin)) or not m.is_finite()
