@@ -36,6 +36,18 @@ PARAMS: dict[str, str] = {
     "    Nominal position error ``p~_rf = [x, y]`` (m).",
     "theta_rf_nominal": "theta_rf : float or casadi.SX\n"
     "    Nominal heading error ``theta~_rf`` (rad).",
+    "u_seq": "u_seq : (n, 2) array_like\n"
+    "    Inputs held over consecutive intervals of length ``delta``.",
+    "sc_cost": "sc : Scenario\n"
+    "    The scenario: horizon ``T``, ``delta``, ``N``, ``rho``, the weights ``P``, ``Q`` of (10)\n"
+    "    and the reference (1).",
+    "xi_start": "xi_start : (3,) array_like\n    Nominal follower state ``xi~_f(t_start)``.",
+    "t_start": "t_start : float\n    Time of ``xi_start`` (s).",
+    "delta": "delta : float\n    Sampling period (s).",
+    "I_e": "I_e : float or array_like\n    ``int_{t_k}^{t_{k+1}} |e_dv|`` per step (m).",
+    "a": "a : float\n    Forward-speed limit ``a`` of (2) (m/s).",
+    "T": "T : float\n    Prediction horizon (s).",
+    "r": "r : float\n    State-constraint radius ``r`` of (27)-(28) (m).",
 }
 
 _PLACEHOLDER = re.compile(r"^(?P<indent>[ \t]*)%\((?P<name>\w+)\)s[ \t]*$", re.M)

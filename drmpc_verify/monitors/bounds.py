@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from drmpc_verify._docstrings import fill_doc
 from drmpc_verify.errors import OptionError
 from drmpc_verify.paper.observers import dob14_iss_bound, dob19_transient_bound
 
@@ -33,6 +34,7 @@ Q_READINGS = ("sqrt", "max")
 
 
 # --------------------------------------------------------------------------- bounds
+@fill_doc
 def bound_34(I_e: Any, a: float, delta: float) -> np.ndarray:
     """Right-hand side of (34): ``e^{a delta} int_{t_k}^{t_{k+1}} |e_dv|``.
 
@@ -43,8 +45,7 @@ def bound_34(I_e: Any, a: float, delta: float) -> np.ndarray:
         estimation error.
     a : float
         Forward-speed limit ``a`` of (2), the Lipschitz constant ``L_f`` of Lemma 2 (m/s).
-    delta : float
-        Sampling period (s).
+    %(delta)s
 
     Returns
     -------
@@ -65,6 +66,7 @@ def _q2(Q: Sequence[float], q_reading: str) -> float:
     return qm if q_reading == "sqrt" else qm * qm
 
 
+@fill_doc
 def bound_45(I_e: Any, *, a: float, T: float, delta: float, r: float, q2: float) -> np.ndarray:
     """Right-hand side of (45), the bound on ``Delta V_1`` (with ``q^2`` given explicitly).
 
@@ -73,16 +75,11 @@ def bound_45(I_e: Any, *, a: float, T: float, delta: float, r: float, q2: float)
 
     Parameters
     ----------
-    I_e : float or array_like
-        ``int_{t_k}^{t_{k+1}} |e_dv|`` per step (m).
-    a : float
-        Forward-speed limit ``a`` of (2) (m/s).
-    T : float
-        Prediction horizon (s).
-    delta : float
-        Sampling period (s).
-    r : float
-        State-constraint radius ``r`` of (27)-(28) (m).
+    %(I_e)s
+    %(a)s
+    %(T)s
+    %(delta)s
+    %(r)s
     q2 : float
         ``q^2``, the reading of the largest state weight (see :data:`Q_READINGS`).
 
@@ -103,21 +100,18 @@ def bound_45(I_e: Any, *, a: float, T: float, delta: float, r: float, q2: float)
     )
 
 
+@fill_doc
 def bound_47(I_e: Any, *, a: float, T: float, eps: float, r: float) -> np.ndarray:
     """Right-hand side of (47), the bound on ``Delta V_2``: ``1/2 e^{aT} (eps + r) I_e``.
 
     Parameters
     ----------
-    I_e : float or array_like
-        ``int_{t_k}^{t_{k+1}} |e_dv|`` per step (m).
-    a : float
-        Forward-speed limit ``a`` of (2) (m/s).
-    T : float
-        Prediction horizon (s).
+    %(I_e)s
+    %(a)s
+    %(T)s
     eps : float
         Terminal-region radius ``eps`` of (28) (m).
-    r : float
-        State-constraint radius ``r`` of (27)-(28) (m).
+    %(r)s
 
     Returns
     -------
@@ -131,6 +125,7 @@ def bound_47(I_e: Any, *, a: float, T: float, eps: float, r: float) -> np.ndarra
     return 0.5 * math.exp(a * T) * (eps + r) * np.asarray(I_e, dtype=float)
 
 
+@fill_doc
 def bound_49(
     I_e: Any, stage_q: Any, *, a: float, T: float, delta: float, eps: float, r: float, q2: float
 ) -> np.ndarray:
@@ -144,8 +139,7 @@ def bound_49(
         ``int_{t_k}^{t_{k+1}} ||p*(tau|t_k)||_Q^2``.
     q2 : float
         ``q^2`` (see :data:`Q_READINGS`).
-    a : float
-        Forward-speed limit ``a`` of (2) (m/s).
+    %(a)s
     T, delta : float
         Prediction horizon and sampling period (s).
     eps, r : float

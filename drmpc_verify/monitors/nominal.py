@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from drmpc_verify._docstrings import fill_doc
 from drmpc_verify.monitors.records import _ro
 
 if TYPE_CHECKING:
@@ -57,6 +58,7 @@ def _zoh_state(xi0: np.ndarray, v: Any, w: Any, s: Any, rho: float, dv: float = 
     return np.stack([x, y, th0 + w * s], axis=-1)
 
 
+@fill_doc
 def rollout_zoh(xi0: Any, u_seq: Any, delta: float, rho: float) -> np.ndarray:
     """Exact rollout of the nominal model (7) under piecewise-constant inputs.
 
@@ -64,8 +66,7 @@ def rollout_zoh(xi0: Any, u_seq: Any, delta: float, rho: float) -> np.ndarray:
     ----------
     xi0 : (3,) array_like
         Initial follower state.
-    u_seq : (n, 2) array_like
-        Inputs held over consecutive intervals of length ``delta``.
+    %(u_seq)s
     delta : float
         Sampling period (s), the length of each interval.
     rho : float
@@ -114,6 +115,7 @@ def _err(xi: np.ndarray, xr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1), xr[:, 2] - th
 
 
+@fill_doc
 def stage_cost_exact(
     sc: Scenario, xi_start: Any, u_seq: Any, t_start: float, xs: np.ndarray | None = None
 ) -> np.ndarray:
@@ -128,9 +130,7 @@ def stage_cost_exact(
 
     Parameters
     ----------
-    sc : Scenario
-        The scenario: horizon ``T``, ``delta``, ``N``, ``rho``, the weights ``P``, ``Q`` of (10)
-        and the reference (1).
+    %(sc_cost)s
     xi_start : (3,) array_like
         Nominal follower state ``xi~_f`` at ``t_start``.
     u_seq : (n, 2) array_like
@@ -156,20 +156,17 @@ def stage_cost_exact(
     return stage_cost_exact_batch(sc, xs[None], u[None], [t_start])[0]
 
 
+@fill_doc
 def cost_exact(sc: Scenario, xi_start: Any, u_seq: Any, t_start: float) -> float:
     """Exact value of (10) for a ZOH input sequence from ``xi_start`` at ``t_start``.
 
     Parameters
     ----------
-    sc : Scenario
-        The scenario: horizon ``T``, ``delta``, ``N``, ``rho``, the weights ``P``, ``Q`` of (10)
-        and the reference (1).
-    xi_start : (3,) array_like
-        Nominal follower state ``xi~_f(t_start)``.
+    %(sc_cost)s
+    %(xi_start)s
     u_seq : (n, 2) array_like
         Inputs held over consecutive intervals of length ``delta`` (``n = N`` for Problem 1).
-    t_start : float
-        Time of ``xi_start`` (s).
+    %(t_start)s
 
     Returns
     -------
@@ -187,6 +184,7 @@ def cost_exact(sc: Scenario, xi_start: Any, u_seq: Any, t_start: float) -> float
     return float(st[0].sum() + 0.5 * float(pT[0] @ pT[0]))
 
 
+@fill_doc
 def cost_quadrature(
     sc: Scenario,
     xi_start: Any,
@@ -206,15 +204,10 @@ def cost_quadrature(
 
     Parameters
     ----------
-    sc : Scenario
-        The scenario: horizon ``T``, ``delta``, ``N``, ``rho``, the weights ``P``, ``Q`` of (10)
-        and the reference (1).
-    xi_start : (3,) array_like
-        Nominal follower state ``xi~_f(t_start)``.
-    u_seq : (n, 2) array_like
-        Inputs held over consecutive intervals of length ``delta``.
-    t_start : float
-        Time of ``xi_start`` (s).
+    %(sc_cost)s
+    %(xi_start)s
+    %(u_seq)s
+    %(t_start)s
     quadrature : {"simpson", "trapezoid"}, optional
         The OCP's rule (``"simpson"`` by default).
     substeps : int, optional
@@ -262,6 +255,7 @@ class TerminalRollout:
         )
 
 
+@fill_doc
 def rollout_terminal(
     sc: Scenario,
     xi_start: Any,
@@ -274,9 +268,7 @@ def rollout_terminal(
 
     Parameters
     ----------
-    sc : Scenario
-        The scenario: horizon ``T``, ``delta``, ``N``, ``rho``, the weights ``P``, ``Q`` of (10)
-        and the reference (1).
+    %(sc_cost)s
     xi_start : (3,) array_like
         Nominal follower state at ``t_start``.
     t_start : float

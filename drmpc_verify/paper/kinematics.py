@@ -347,6 +347,7 @@ def error_rhs_eq8(p_rf, theta_rf, u, vr, rho: float, xp: Any = None):
     return error_rhs_eq6(p_rf, theta_rf, u, vr, 0.0, rho, xp=xp)
 
 
+@fill_doc
 def constraint_index(u, a: float, rho: float):
     """Constraint index ``|v|/a + |w|/b`` of (2), ``b = a / rho`` (<= 1 means ``u`` in U).
 
@@ -356,8 +357,7 @@ def constraint_index(u, a: float, rho: float):
     ----------
     u : (2,) or (n, 2) array_like
         Input(s) ``[v, omega]`` (m/s, rad/s).
-    a : float
-        Forward-speed limit ``a`` of (2) (m/s).
+    %(a)s
     rho : float
         Half the wheel base (m).
 

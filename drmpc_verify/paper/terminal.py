@@ -102,13 +102,13 @@ def lambda_r(a: float, vr: float, varrho: float, reading: str) -> float:
     return math.sqrt(2.0) * abs(vr) / base
 
 
+@fill_doc
 def r_value(a: float, vr: float, k1: float, k2: float, varrho: float, reading: str) -> float:
     """``r = (a - varrho)(1 - lambda_r) / sqrt(k1^2 + k2^2)`` of Problem 1 (with ``lambda_f = 1``).
 
     Parameters
     ----------
-    a : float
-        Forward-speed limit ``a`` of (2) (m/s).
+    %(a)s
     vr : float
         Reference forward speed ``v_r`` (m/s).
     k1, k2 : float
@@ -164,6 +164,7 @@ def terminal_control(p_rf, theta_rf, k1: float, k2: float, vr: float, rho: float
     return xp.vertcat(v, w)
 
 
+@fill_doc
 def tightened_index(u, a: float, rho: float, varrho: float, tightening: str):
     """Index of the tightened input set (26); ``<= 1`` means ``u`` is in the set.
 
@@ -174,8 +175,7 @@ def tightened_index(u, a: float, rho: float, varrho: float, tightening: str):
     ----------
     u : (2,) or (n, 2) array_like
         Input(s) ``[v, omega]`` (m/s, rad/s).
-    a : float
-        Forward-speed limit ``a`` of (2) (m/s).
+    %(a)s
     rho : float
         Half the wheel base (m); ``b = a / rho``.
     varrho : float
