@@ -337,8 +337,8 @@ def error_rhs_eq8(p_rf, theta_rf, u, vr, rho: float, xp: Any = None):
 
     Returns
     -------
-    (2,) ndarray or casadi.SX
-        ``p~_rf'``.
+    p_rf_dot : (2,) ndarray or casadi.SX
+        ``p~_rf'`` (m/s).
 
     Notes
     -----

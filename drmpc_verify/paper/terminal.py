@@ -149,8 +149,8 @@ def terminal_control(p_rf, theta_rf, k1: float, k2: float, vr: float, rho: float
 
     Returns
     -------
-    (2,) ndarray or casadi.SX
-        ``u~_f = [v, omega]`` (m/s, rad/s).
+    u_f : (2,) ndarray or casadi.SX
+        The terminal input ``u~_f = [v, omega]`` (m/s, rad/s).
 
     Notes
     -----
