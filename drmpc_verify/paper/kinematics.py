@@ -358,8 +358,7 @@ def constraint_index(u, a: float, rho: float):
     u : (2,) or (n, 2) array_like
         Input(s) ``[v, omega]`` (m/s, rad/s).
     %(a)s
-    rho : float
-        Half the wheel base (m).
+    %(rho)s
 
     Returns
     -------
