@@ -73,7 +73,7 @@ def _build_ctx(sc: Scenario, reading: Reading) -> _Ctx:
     lemma1_intervals(sc, quantities)
     # the observer's own: Proposition 1 (15) for DOB (14), Proposition 2 (22), (32) for DOB (19)
     errors = obs.type.certificate_error_bounds(
-        sc, obs, quantities, S=dist["S"], D=dist["D"], dv0=dv0, eta_decl=eta_decl
+        sc, obs, quantities, {"S": dist["S"], "D": dist["D"], "dv0": dv0, "eta_decl": eta_decl}
     )
     return _Ctx(
         ops=ARB_OPS,

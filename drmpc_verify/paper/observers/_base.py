@@ -18,7 +18,7 @@ names or asks which observer it is.
 from __future__ import annotations
 
 import abc
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -239,16 +239,12 @@ class ObserverType(abc.ABC):
         sc: Any,
         design: ObserverDesign,
         quantities: dict[str, Any],
-        *,
-        S: Any,
-        D: Any,
-        dv0: Any,
-        eta_decl: Any,
+        data: Mapping[str, Any],
     ) -> dict[str, Any]:
         """The certificate's bounds on the estimation error, in ball arithmetic.
 
-        ``S``, ``D``: the enclosures of ``sup|d_v|``, ``sup|d_v'|`` (None if unknown);
-        ``dv0``: of ``|d_v(t0)|``; ``eta_decl``: the declared eta.  Returns the keys
+        ``data`` holds the enclosures ``S``, ``D`` of ``sup|d_v|``, ``sup|d_v'|`` (None if
+        unknown), ``dv0`` of ``|d_v(t0)|`` and ``eta_decl``, the declared eta.  Returns the keys
         ``e0``, ``edv_sup``, ``edv_note``, ``dhat_sup``, ``peak``, ``Cnorm``, ``d0norm`` of
         the certificate's context (None where they do not apply) and records the observer's
         quantities (gain, error eigenvalues, ...) in ``quantities``.  The paper's two are

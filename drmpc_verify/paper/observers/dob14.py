@@ -7,6 +7,7 @@ Error dynamics (15): ``e_dv' = d_v' - L1 e_dv`` (``l1 B2 = L1``), ISS with respe
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -102,16 +103,14 @@ class Dob14(ObserverType):
         sc: Any,
         design: ObserverDesign,
         quantities: dict[str, Any],
-        *,
-        S: Any,
-        D: Any,
-        dv0: Any,
-        eta_decl: Any,
+        data: Mapping[str, Any],
     ) -> dict[str, Any]:
         """Proposition 1: the scalar error of (15), pole ``-L1``."""
         from drmpc_verify.certify.context import proposition1_error_bounds
 
-        return proposition1_error_bounds(sc, S, D, dv0, eta_decl, quantities)
+        return proposition1_error_bounds(
+            sc, data["S"], data["D"], data["dv0"], data["eta_decl"], quantities
+        )
 
     def stability_checks(self, cx: Any) -> list[Any]:
         """Proposition 1: ``-L1 < 0`` and, with a rate bound, ``sup|d_v'|/L1 <= eta``."""

@@ -13,7 +13,7 @@ and encloses its eigenvalues and transient peak rigorously.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from fractions import Fraction
 from typing import TYPE_CHECKING, Any
 
@@ -212,16 +212,12 @@ class Dob19(ObserverType):
         sc: Any,
         design: ObserverDesign,
         quantities: dict[str, Any],
-        *,
-        S: Any,
-        D: Any,
-        dv0: Any,
-        eta_decl: Any,
+        data: Mapping[str, Any],
     ) -> dict[str, Any]:
         """Proposition 2: the transient peak of ``W - L C`` (22), (32) and Assumption 2."""
         from drmpc_verify.certify.context import proposition2_error_bounds
 
-        return proposition2_error_bounds(sc, design, S, quantities)
+        return proposition2_error_bounds(sc, design, data["S"], quantities)
 
     def stability_checks(self, cx: Any) -> list[Any]:
         """Proposition 2: ``W - L C`` Hurwitz (eigenvalue enclosure), ``(C, W)`` detectable."""
