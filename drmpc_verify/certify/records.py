@@ -1,6 +1,7 @@
-"""Records and verdicts of the certificate: :class:`ConditionCheck`, :class:`Quantity`,
-``verdict_of`` (a margin enclosure -> holds / fails / inconclusive) and the conversion of
-arb balls to outward-rounded floats used by every condition.
+"""Records and verdicts of the certificate (every condition of Sec. IV-V): :class:`ConditionCheck`,
+:class:`Quantity`, ``verdict_of`` (a margin enclosure -> holds / fails / inconclusive), the
+text of a condition written once (``_Cond``, whose ``check`` builds the record) and the
+conversion of arb balls to outward-rounded floats used by every condition.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
-"""Set solving in one variable: the sets of ``varrho`` (or ``eps``) where a condition holds
-(grid + bisection), their intersections and gaps, and the 1-D maximin of the witness.
+"""Set solving in one variable for Sec. V: the sets of ``varrho`` in ``[0, a)`` (Problem 1,
+(26)) or of ``eps`` ((28)) where a condition of the table holds (grid + bisection), their
+intersections and gaps, and the 1-D maximin of the certificate's witness.
 """
 
 from __future__ import annotations

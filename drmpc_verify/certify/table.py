@@ -1,6 +1,9 @@
-"""The condition table: every condition that depends on ``varrho`` or ``eps`` defined once
-(id, reference, statement, relation, strictness, source, and its formula ``fn(cx, varrho, eps)
--> (lhs, rhs, margin)``).
+"""The condition table: every condition of Sec. IV-V that depends on ``varrho`` or ``eps``
+(Lemma 1 (11) and the speed bound, Lemma 2 as used in (34), (28), Lemma 3 (1)-(2), Lemma 4,
+Theorem 1 (1)-(2), the estimation-error hypothesis of Lemma 3, Remark 2) defined once: each
+formula ``fn(cx, varrho, eps) -> (lhs, rhs, margin)`` is registered with its text (id,
+reference, statement, relation, strictness, source) by the ``_condition`` decorator, in the
+certificate's order; :data:`FORMULAS` and the context's specs are derived from that registry.
 
 Each formula is written once and evaluated on two kinds of context: the certificate's arb
 context (:class:`~drmpc_verify.certify.context._Ctx`, balls) and the design search's float
