@@ -79,21 +79,9 @@ class Certificate:
         return self.analysis.conditions
 
     def condition(self, cid: str):
-        """The condition with id ``cid``.
+        """The :class:`ConditionCheck` with id ``cid`` (e.g. ``"lemma3.1"``, as in the table).
 
-        Parameters
-        ----------
-        cid : str
-            A condition id, e.g. ``"lemma3.1"`` (as in the certificate's table).
-
-        Returns
-        -------
-        ConditionCheck
-
-        Raises
-        ------
-        KeyError
-            If no condition has that id.
+        ``cid`` as in :meth:`Analysis.condition`; a ``KeyError`` if no condition has that id.
         """
         return self.analysis.condition(cid)
 

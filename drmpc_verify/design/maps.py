@@ -363,7 +363,7 @@ class PeakMap:
     title: str
 
     def to_dict(self) -> dict[str, Any]:
-        """The map as a JSON-safe dictionary.
+        """The peak map as a JSON-safe dictionary.
 
         Returns
         -------
@@ -507,7 +507,7 @@ class EtaMap:
     title: str
 
     def to_dict(self) -> dict[str, Any]:
-        """The map as a JSON-safe dictionary.
+        """The eta map as a JSON-safe dictionary.
 
         Returns
         -------

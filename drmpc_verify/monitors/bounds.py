@@ -86,7 +86,7 @@ def bound_45(I_e: Any, *, a: float, T: float, delta: float, r: float, q2: float)
     Returns
     -------
     ndarray
-        The bound, elementwise in ``I_e``.
+        The bound on ``Delta V_1``, elementwise in ``I_e``.
 
     Notes
     -----
@@ -116,7 +116,7 @@ def bound_47(I_e: Any, *, a: float, T: float, eps: float, r: float) -> np.ndarra
     Returns
     -------
     ndarray
-        The bound, elementwise in ``I_e``.
+        The bound on ``Delta V_2``, elementwise in ``I_e``.
 
     Notes
     -----
