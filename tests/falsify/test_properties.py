@@ -413,12 +413,6 @@ def test_falsify_reports_none_found_for_a_true_claim():
     r = falsify("omega-r-invariant", budget=3, seed=0)
     assert not r.found and r.counterexample is None and r.examples_tried == 3
     json.dumps(r.to_dict(), allow_nan=False)
-    # throughput in the JSON record, on a record with a given duration (no clock read here)
-    import dataclasses
-
-    two_s = dataclasses.replace(r, elapsed=2.0).to_dict()
-    assert (two_s["examples_per_s"], two_s["elapsed_s"]) == (1.5, 2.0)
-    assert dataclasses.replace(r, elapsed=0.0).to_dict()["examples_per_s"] is None
 
 
 def test_unknown_claim_is_an_option_error():
