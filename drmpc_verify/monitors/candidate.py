@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from drmpc_verify.arrays import readonly as _ro
 from drmpc_verify.monitors.nominal import (
     TerminalRollout,
     _ref_components,
@@ -16,7 +17,6 @@ from drmpc_verify.monitors.nominal import (
     rollout_zoh_batch,
     stage_cost_exact_batch,
 )
-from drmpc_verify.monitors.records import _ro
 
 __all__ = ["Candidate", "candidate_31", "CandidateBatch", "candidates_31"]
 

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from drmpc_verify._docstrings import fill_doc
-from drmpc_verify.monitors.records import _ro
+from drmpc_verify.arrays import readonly as _ro
 
 if TYPE_CHECKING:
     from drmpc_verify.scenario import Scenario

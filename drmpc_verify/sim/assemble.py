@@ -11,9 +11,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from drmpc_verify import __version__
+from drmpc_verify.arrays import readonly as _ro
 from drmpc_verify.paper import kinematics as model
 from drmpc_verify.paper.terminal import tightened_index
-from drmpc_verify.sim.result import SCHEMA, SimulationResult, _ro
+from drmpc_verify.sim.result import SCHEMA, SimulationResult
 
 if TYPE_CHECKING:
     from drmpc_verify.sim.steps import Loop, Run
