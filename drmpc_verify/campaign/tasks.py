@@ -26,6 +26,7 @@ from drmpc_verify.campaign.spec import (
     _canon,
 )
 from drmpc_verify.errors import DrmpcError
+from drmpc_verify.jsonio import jsonable
 from drmpc_verify.scenario import Scenario
 
 __all__ = ["closed_loop_task", "exit_with_parent", "run_task", "stand_in_task", "worker_cache"]
@@ -133,13 +134,6 @@ def _resolve_task(ref: str) -> Callable[[TaskInput], Mapping[str, Any]]:
     return fn
 
 
-def _jsonable(x: Any) -> Any:
-    """Plain JSON-safe values under the package's one rule (:mod:`drmpc_verify.jsonio`)."""
-    from drmpc_verify.jsonio import jsonable
-
-    return jsonable(x)
-
-
 def _overall(monitors: Mapping[str, Any]) -> str | None:
     """``fails`` if a monitor fails, ``holds`` if all hold; monitors of kind ``stronger``
     (claims stronger than anything the paper proves) are reported but not part of it."""
@@ -207,12 +201,12 @@ def run_task(payload: Mapping[str, Any]) -> dict[str, Any]:
             options=copy.deepcopy(payload["options"]),
         )
         out = fn(inp)
-        summary = dict(_jsonable(dict(out.get("summary") or {})))
-        monitors = _jsonable(dict(out.get("monitors") or {}))
+        summary = dict(jsonable(dict(out.get("summary") or {})))
+        monitors = jsonable(dict(out.get("monitors") or {}))
         for k in list(summary):
             if k in WALL_CLOCK_KEYS:
                 timing[k] = summary.pop(k)
-        timing.update(_jsonable(dict(out.get("timing") or {})))
+        timing.update(jsonable(dict(out.get("timing") or {})))
         for name, m in monitors.items():
             if not isinstance(m, dict) or "verdict" not in m:
                 raise TypeError(
@@ -321,7 +315,7 @@ def _structure_key(kind: str, scenario: Scenario, parts: Sequence[str], extra: A
     sub = {k: d.get(k) for k in parts}
     if "disturbance" in parts:  # the OCPs read only the declared bound eta of the disturbance
         sub["disturbance"] = {"eta": d["disturbance"]["eta"]}
-    blob = _canon({"parts": sub, "extra": _jsonable(extra)})
+    blob = _canon({"parts": sub, "extra": jsonable(extra)})
     return (kind, hashlib.sha256(blob.encode()).hexdigest())
 
 

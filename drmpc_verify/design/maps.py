@@ -13,7 +13,6 @@ import numpy as np
 
 from drmpc_verify.design.model import (
     POLE_PATTERNS,
-    _jsonf,
     _Pb,
 )
 from drmpc_verify.design.observer_search import (
@@ -32,6 +31,7 @@ from drmpc_verify.design.solver import (
     _Solver,
 )
 from drmpc_verify.errors import ScenarioError
+from drmpc_verify.jsonio import jsonable
 from drmpc_verify.scenario import Reading
 
 if TYPE_CHECKING:
@@ -130,7 +130,7 @@ class RegionMap:
             "eps": self.eps.tolist(),
             "margins": {k: v.tolist() for k, v in self.margins.items()},
             "admissible": self.admissible.tolist(),
-            "point": _jsonf(self.point),
+            "point": jsonable(self.point),
             "reading": self.reading.to_dict(),
             "fixed_ok": self.fixed_ok,
             "title": self.title,
@@ -375,7 +375,7 @@ class PeakMap:
         return {
             "scales": self.scales.tolist(),
             "patterns": {
-                k: {kk: _jsonf(vv.tolist()) for kk, vv in v.items()}
+                k: {kk: jsonable(vv.tolist()) for kk, vv in v.items()}
                 for k, v in self.patterns.items()
             },
             "reference_speed": self.reference_speed,
@@ -518,7 +518,7 @@ class EtaMap:
         return {
             "speeds": self.speeds.tolist(),
             "speed_label": self.speed_label,
-            "series": {k: _jsonf(v.tolist()) for k, v in self.series.items()},
+            "series": {k: jsonable(v.tolist()) for k, v in self.series.items()},
             "eta_declared": self.eta_declared,
             "disturbance_sup": self.disturbance_sup,
             "reading": self.reading.to_dict(),

@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from drmpc_verify.jsonio import jsonable
 from drmpc_verify.paper.observers import observer_type
 from drmpc_verify.scenario import Reading
 
@@ -34,9 +33,6 @@ _LEVEL_TOL = 1e-9  # a model level below this is not counted as "certifies"
 
 
 # =========================================================================== helpers
-def _jsonf(x: Any) -> Any:
-    """JSON-safe values under the package's one rule (:func:`drmpc_verify.jsonio.jsonable`)."""
-    return jsonable(x)
 
 
 def _phi(t: Any) -> Any:

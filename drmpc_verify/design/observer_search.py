@@ -14,10 +14,10 @@ import numpy as np
 
 from drmpc_verify.design.model import (
     POLE_PATTERNS,
-    _jsonf,
     _progress_none,
 )
 from drmpc_verify.errors import OptionError, ScenarioError
+from drmpc_verify.jsonio import jsonable
 
 if TYPE_CHECKING:
     from drmpc_verify.scenario import Scenario
@@ -78,17 +78,17 @@ class ObserverCandidate:
             "method": self.method,
             "label": self.label,
             "L": list(self.L),
-            "requested_poles": _jsonf(list(self.requested_poles)),
-            "achieved_poles": _jsonf(list(self.achieved_poles)),
-            "decay_rate": _jsonf(self.decay_rate),
-            "peak_lower": _jsonf(self.peak_lower),
-            "peak_upper": _jsonf(self.peak_upper),
-            "t_peak": _jsonf(self.t_peak),
+            "requested_poles": jsonable(list(self.requested_poles)),
+            "achieved_poles": jsonable(list(self.achieved_poles)),
+            "decay_rate": jsonable(self.decay_rate),
+            "peak_lower": jsonable(self.peak_lower),
+            "peak_upper": jsonable(self.peak_upper),
+            "t_peak": jsonable(self.t_peak),
             "pattern": self.pattern,
-            "scale": _jsonf(self.scale),
-            "alpha": _jsonf(self.alpha),
-            "kappa": _jsonf(self.kappa),
-            "kappa_checked": _jsonf(self.kappa_checked),
+            "scale": jsonable(self.scale),
+            "alpha": jsonable(self.alpha),
+            "kappa": jsonable(self.kappa),
+            "kappa_checked": jsonable(self.kappa_checked),
             "lmi_status": self.lmi_status,
         }
 

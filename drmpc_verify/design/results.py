@@ -6,12 +6,10 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from drmpc_verify.design.model import (
-    _jsonf,
-)
 from drmpc_verify.design.observer_search import (
     ObserverCandidate,
 )
+from drmpc_verify.jsonio import jsonable
 from drmpc_verify.scenario import Reading
 
 if TYPE_CHECKING:
@@ -95,15 +93,15 @@ class Infeasibility:
         rep = None
         if self.repair is not None:
             rep = {
-                k: (v.to_dict() if k == "scenario" else _jsonf(v)) for k, v in self.repair.items()
+                k: (v.to_dict() if k == "scenario" else jsonable(v)) for k, v in self.repair.items()
             }
         return {
             "reading": self.reading.to_dict(),
             "summary": self.summary,
-            "fixed_failures": _jsonf(list(self.fixed_failures)),
-            "conflicts": _jsonf(list(self.conflicts)),
-            "critical": _jsonf(self.critical),
-            "readings": _jsonf(self.readings),
+            "fixed_failures": jsonable(list(self.fixed_failures)),
+            "conflicts": jsonable(list(self.conflicts)),
+            "critical": jsonable(self.critical),
+            "readings": jsonable(self.readings),
             "repair": rep,
             "mismatch": list(self.mismatch),
         }
@@ -185,18 +183,18 @@ class DesignResult:
             "fixed": list(self.fixed),
             "success": self.success,
             "certificate_verdict": self.certificate_verdict,
-            "min_normalized_margin": _jsonf(self.min_normalized_margin),
+            "min_normalized_margin": jsonable(self.min_normalized_margin),
             "binding_conditions": list(self.binding_conditions),
-            "design_margin": _jsonf(self.design_margin),
-            "margin_profile": _jsonf(list(self.margin_profile)),
-            "design": _jsonf(self.design),
-            "requested": _jsonf(self.requested),
-            "eta_max": _jsonf(self.eta_max),
-            "eta_design": _jsonf(self.eta_design),
-            "transient_peak": _jsonf(self.transient_peak),
+            "design_margin": jsonable(self.design_margin),
+            "margin_profile": jsonable(list(self.margin_profile)),
+            "design": jsonable(self.design),
+            "requested": jsonable(self.requested),
+            "eta_max": jsonable(self.eta_max),
+            "eta_design": jsonable(self.eta_design),
+            "transient_peak": jsonable(self.transient_peak),
             "observer_candidates": [c.to_dict() for c in self.observer_candidates],
             "infeasibility": None if self.infeasibility is None else self.infeasibility.to_dict(),
-            "tradeoffs": _jsonf(self.tradeoffs),
+            "tradeoffs": jsonable(self.tradeoffs),
             "notes": list(self.notes),
             "scenario": self.scenario.to_dict(),
         }

@@ -10,6 +10,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from drmpc_verify.jsonio import jsonable
 from drmpc_verify.paper.observers import observer_names
 from drmpc_verify.scenario import Scenario
 
@@ -45,16 +46,15 @@ class Outcome:
             ``claim``, ``margin``, ``normalized_margin``, ``failed``, ``monitor``,
             ``first_failure_time`` and ``details``.
         """
-        from drmpc_verify.monitors.core import _json_safe
 
         return {
             "claim": self.claim,
-            "margin": _json_safe(self.margin),
-            "normalized_margin": _json_safe(self.normalized),
+            "margin": jsonable(self.margin),
+            "normalized_margin": jsonable(self.normalized),
             "failed": bool(self.failed),
             "monitor": self.monitor,
-            "first_failure_time": _json_safe(self.first_failure_time),
-            "details": _json_safe(self.details),
+            "first_failure_time": jsonable(self.first_failure_time),
+            "details": jsonable(self.details),
         }
 
 
@@ -177,7 +177,6 @@ class FalsifyResult:
             counterexample (as :meth:`Scenario.to_dict`), its ``margin``, ``monitor``,
             ``first_failure_time`` and ``outcome``.
         """
-        from drmpc_verify.monitors.core import _json_safe
 
         return {
             "property": self.property,
@@ -186,11 +185,11 @@ class FalsifyResult:
             "counterexample": None
             if self.counterexample is None
             else self.counterexample.to_dict(),
-            "margin": _json_safe(self.margin),
+            "margin": jsonable(self.margin),
             "monitor": None if self.outcome is None else self.outcome.monitor,
             "first_failure_time": None
             if self.outcome is None
-            else _json_safe(self.outcome.first_failure_time),
+            else jsonable(self.outcome.first_failure_time),
             "outcome": None if self.outcome is None else self.outcome.to_dict(),
             "statement": self.statement,
             "reference": self.reference,

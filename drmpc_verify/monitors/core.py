@@ -134,8 +134,6 @@ from drmpc_verify.monitors.nominal import (  # noqa: F401
 from drmpc_verify.monitors.records import (  # noqa: F401
     MonitorReport,
     MonitorTrace,
-    _jf,
-    _json_safe,
     _ro,
     _unjf,
     load_report,

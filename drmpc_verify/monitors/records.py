@@ -22,13 +22,10 @@ __all__ = ["MonitorTrace", "MonitorReport", "load_report", "report_path_for"]
 
 
 # --------------------------------------------------------------------------- records
-def _jf(x: Any) -> Any:
-    """A number under the package's one JSON rule (:func:`drmpc_verify.jsonio.jsonable_float`)."""
-    return jsonable_float(x)
 
 
 def _unjf(x: Any) -> float:
-    """Back from :func:`_jf`: ``None`` (absent) is NaN; ``"inf"``/``"-inf"``/``"nan"`` floats."""
+    """Back from :func:`~drmpc_verify.jsonio.jsonable_float`: ``None`` (absent) is NaN; ``"inf"``/``"-inf"``/``"nan"`` floats."""
     return math.nan if x is None else float(decode_float(x))
 
 
@@ -167,9 +164,9 @@ class MonitorTrace:
             **extra,
             "verdict": self.verdict,
             "ever_failed": self.ever_failed,
-            "first_failure_time": _jf(self.first_failure_time),
-            "worst_margin": _jf(self.worst_margin),
-            "worst_time": _jf(self.worst_time),
+            "first_failure_time": jsonable_float(self.first_failure_time),
+            "worst_margin": jsonable_float(self.worst_margin),
+            "worst_time": jsonable_float(self.worst_time),
             "n_evaluated": self.n_evaluated,
             "n_failed": int(self.failed.sum()),
             "kind": self.kind,
@@ -192,11 +189,11 @@ class MonitorTrace:
             "kind": self.kind,
             "strict": self.strict,
             "note": self.note,
-            "t": [_jf(x) for x in self.t],
-            "margin": [_jf(x) for x in self.margin],
-            "tol": [_jf(x) for x in self.tol],
-            "lhs": [_jf(x) for x in self.lhs],
-            "rhs": [_jf(x) for x in self.rhs],
+            "t": [jsonable_float(x) for x in self.t],
+            "margin": [jsonable_float(x) for x in self.margin],
+            "tol": [jsonable_float(x) for x in self.tol],
+            "lhs": [jsonable_float(x) for x in self.lhs],
+            "rhs": [jsonable_float(x) for x in self.rhs],
             **self.summary(),
         }
 
@@ -275,8 +272,8 @@ class MonitorReport:
         failed = self.failed()
         return {
             "failed": failed,
-            "first_failure": {n: _jf(self.traces[n].first_failure_time) for n in failed},
-            "worst_margin": {n: _jf(self.traces[n].worst_margin) for n in self.traces},
+            "first_failure": {n: jsonable_float(self.traces[n].first_failure_time) for n in failed},
+            "worst_margin": {n: jsonable_float(self.traces[n].worst_margin) for n in self.traces},
             "monitors": {n: tr.summary() for n, tr in self.traces.items()},
         }
 
@@ -302,11 +299,11 @@ class MonitorReport:
         """
         return {
             "schema": "drmpc_verify.monitors/1",
-            "settings": _json_safe(self.settings),
+            "settings": jsonable(self.settings),
             "summary": self.summary(),
             "traces": {n: tr.to_dict() for n, tr in self.traces.items()},
             "series": {
-                k: [_jf(x) for x in np.asarray(v, dtype=float).reshape(-1)]
+                k: [jsonable_float(x) for x in np.asarray(v, dtype=float).reshape(-1)]
                 for k, v in self.series.items()
             },
         }
@@ -343,11 +340,6 @@ class MonitorReport:
         traces = {n: MonitorTrace.from_dict(t) for n, t in d["traces"].items()}
         series = {k: _ro([_unjf(x) for x in v]) for k, v in d.get("series", {}).items()}
         return cls(traces=traces, settings=dict(d.get("settings", {})), series=series)
-
-
-def _json_safe(x: Any) -> Any:
-    """JSON-safe values under the package's one rule (:func:`drmpc_verify.jsonio.jsonable`)."""
-    return jsonable(x)
 
 
 def report_path_for(result_path: str | Path) -> Path:

@@ -44,6 +44,7 @@ import numpy as np
 
 from drmpc_verify.arrays import readonly as _ro
 from drmpc_verify.errors import OptionError
+from drmpc_verify.jsonio import jsonable
 from drmpc_verify.mpc.backends import quiet_stdout
 from drmpc_verify.mpc.controllers import controller as lookup_controller
 from drmpc_verify.mpc.controllers import controller_names
@@ -720,14 +721,7 @@ class OCP:
             "T": self.T,
             "transcription": self.options.to_dict(),
             "constants": self.constants.to_dict(),
-            "problem": _jsonable(self.info),
+            "problem": jsonable(self.info),
             "compiled": self.compiled,
             "build_time_s": self.build_time,
         }
-
-
-def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
-    """The solver info as JSON-safe values (:func:`drmpc_verify.jsonio.jsonable`)."""
-    from drmpc_verify.jsonio import jsonable
-
-    return jsonable(dict(d))

@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from drmpc_verify.errors import OptionError, ReportError
+from drmpc_verify.jsonio import jsonable
 
 if TYPE_CHECKING:
     from drmpc_verify.scenario import Scenario
@@ -553,18 +554,10 @@ def emit_summary(line: str, *, status: str = "complete", **data: Any) -> None:
     """
     from IPython.display import Markdown, display
 
-    payload = _json_safe({"line": line, "status": status, **data})
+    payload = jsonable({"line": line, "status": status, **data})
     json.dumps(payload, allow_nan=False)  # fail here, not in the builder
     display({SUMMARY_MIME: payload}, raw=True)
     display(Markdown(f"**Summary:** {line}"))
-
-
-def _json_safe(x: Any) -> Any:
-    """JSON-safe values under the package's one rule (:func:`drmpc_verify.jsonio.jsonable`:
-    non-finite numbers as ``"inf"``/``"-inf"``/``"nan"``, NumPy values as Python ones)."""
-    from drmpc_verify.jsonio import jsonable
-
-    return jsonable(x)
 
 
 def md(text: str):

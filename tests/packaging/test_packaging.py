@@ -29,6 +29,18 @@ def _clean_env() -> dict[str, str]:
     return env
 
 
+def _cli(venv: Path, cwd: Path, *argv: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    """``drmpc-verify *argv`` of the venv ``venv``, run in ``cwd`` with a clean environment."""
+    return subprocess.run(
+        [str(venv / "bin" / "drmpc-verify"), *argv],
+        cwd=cwd,
+        env=_clean_env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("wheel")
@@ -92,25 +104,10 @@ def test_wheel_reports_outside_the_repository(wheel, tmp_path):
         check=True,
     ).stdout.strip()
     assert Path(where).is_relative_to(venv), f"imported from {where}, not from the wheel"
-    exe = venv / "bin" / "drmpc-verify"
-    r = subprocess.run(
-        [str(exe), "certify", "--preset", "paper-dob19", "--format", "json"],
-        cwd=work,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    r = _cli(venv, work, "certify", "--preset", "paper-dob19", "--format", "json")
     assert r.returncode == 0, r.stderr[-2000:]
     assert json.loads(r.stdout)["scenario"]
-    r = subprocess.run(
-        [str(exe), "report", "--quick", "--out", "R", "-q"],
-        cwd=work,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=1800,
-    )
+    r = _cli(venv, work, "report", "--quick", "--out", "R", "-q", timeout=1800)
     assert r.returncode == 0, r.stderr[-2000:]
     index = json.loads((work / "R" / "index.json").read_text(encoding="utf-8"))
     assert [e["name"] for e in index["reports"]] == [
@@ -162,14 +159,7 @@ def test_core_wheel_certifies_in_a_fresh_venv_without_the_extras(wheel, tmp_path
     work.mkdir()
 
     def run(*argv: str) -> subprocess.CompletedProcess:
-        return subprocess.run(
-            [str(venv / "bin" / "drmpc-verify"), *argv],
-            cwd=work,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
+        return _cli(venv, work, *argv)
 
     probe = "import importlib.util as u; print(u.find_spec('casadi') is None)"
     absent = subprocess.run([str(py), "-c", probe], capture_output=True, text=True, env=env)
